@@ -1,0 +1,153 @@
+"""Result types. Frozen dataclasses with documented fields and ``.plot()``.
+
+Every method, exact or approximate, reports the local extrema of the
+response in the same form (:class:`Extrema` per DOF or mode), so that
+comparing any method with the exact one is one loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Extrema:
+    """Local extrema of one signal, release point excluded.
+
+    Attributes
+    ----------
+    times : ndarray, shape (n,)
+        Times of the extrema (time), increasing, all > 0.
+    values : ndarray, shape (n,)
+        Signal values there (length, or modal coordinate).
+    """
+
+    times: np.ndarray
+    values: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def as_pairs(self) -> list[list[float]]:
+        """``[[t, x], ...]``, the JSON form."""
+        return [[float(t), float(x)] for t, x in zip(self.times, self.values)]
+
+
+@dataclass(frozen=True)
+class EnergyAccount:
+    """Where the initial energy went (energy units).
+
+    ``initial = remaining + viscous + friction`` up to :attr:`residual`.
+
+    Attributes
+    ----------
+    initial : float
+        Strain energy of structure and joint springs plus kinetic energy at release.
+    remaining : float
+        Same at the end time.
+    viscous : float
+        ``integral v^T C v dt``, dissipated by the dampers.
+    friction : float
+        ``sum_j slip_force_j * |slider travel_j|``, dissipated by the joints.
+    """
+
+    initial: float
+    remaining: float
+    viscous: float
+    friction: float
+
+    @property
+    def residual(self) -> float:
+        """``initial - remaining - viscous - friction``."""
+        return self.initial - self.remaining - self.viscous - self.friction
+
+    @property
+    def relative_residual(self) -> float:
+        """:attr:`residual` divided by :attr:`initial` (0 if nothing was stored)."""
+        return self.residual / self.initial if self.initial > 0 else 0.0
+
+    def as_dict(self) -> dict:
+        return {"initial": self.initial, "remaining": self.remaining, "viscous": self.viscous, "friction": self.friction}
+
+
+@dataclass(frozen=True)
+class JointEvent:
+    """A stick/slip switch of one joint.
+
+    Attributes
+    ----------
+    time : float
+        When it happened (time).
+    joint : int
+        Index of the joint in ``structure.joints``.
+    kind : str
+        ``"slip"`` (starts slipping) or ``"stick"`` (sticks again).
+    direction : int
+        For ``"slip"``, the sign of the joint force (+1 or -1); 0 for ``"stick"``.
+    """
+
+    time: float
+    joint: int
+    kind: str
+    direction: int = 0
+
+
+@dataclass(frozen=True)
+class TimeResponse:
+    """Result of a time integration (:mod:`jointdyn.simulate`).
+
+    Attributes
+    ----------
+    method : str
+        ``"exact"`` or ``"rk4"``.
+    dof_names : tuple of str
+    t_end : float
+        End time (time).
+    extrema : tuple of Extrema
+        One per DOF: local extrema of the displacement, ``0 < t <= t_end``.
+    events : tuple of JointEvent
+        Every stick/slip switch, in time order.
+    rest_position : ndarray or None, shape (n_dof,)
+        Equilibrium the structure oscillates about once no joint can slip
+        again (length); None if that is not certain by ``t_end``.
+    final_sliders : ndarray, shape (n_joints,)
+        Slider positions at ``t_end`` (length).
+    energy : EnergyAccount
+    time : ndarray or None, shape (n_times,)
+        Output times, if a time history was asked for (time).
+    displacement, velocity : ndarray or None, shape (n_dof, n_times)
+        Time history (length, length/time).
+    modal_extrema : tuple of Extrema or None
+        Extrema of the modal coordinates ``y = Phi^T M x``, one per given mode.
+    n_steps : int
+        Integration steps (RK4) or linear phases (exact).
+    wall_time_s : float
+        Wall-clock time of the integration (s).
+    """
+
+    method: str
+    dof_names: tuple
+    t_end: float
+    extrema: tuple
+    events: tuple
+    rest_position: np.ndarray | None
+    final_sliders: np.ndarray
+    energy: EnergyAccount
+    time: np.ndarray | None = None
+    displacement: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    modal_extrema: tuple | None = None
+    n_steps: int = 0
+    wall_time_s: float = 0.0
+
+    @property
+    def n_events(self) -> int:
+        return len(self.events)
+
+    def plot(self, ax=None, dof: int = 0):
+        """Displacement of DOF `dof` against time, with its extrema. Returns the axes."""
+        from jointdyn.plot import response
+
+        return response.plot_time_response(self, ax=ax, dof=dof)

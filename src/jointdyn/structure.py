@@ -1,0 +1,221 @@
+"""The linear structure and where its joints connect.
+
+Equation of motion (consistent units of the user's choosing)::
+
+    M x'' + C x' + K x = - sum_j b_j f_j
+
+``x`` are the DOF displacements, ``b_j`` the connection vector of joint ``j``
+(its stretch is ``b_j @ x``) and ``f_j`` its force. A single-DOF system is the
+``n_dof = 1`` case with ``b = [1]`` for a joint to ground.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from jointdyn import _validate
+from jointdyn.joints.base import Joint
+
+
+def _check_square(name: str, matrix: np.ndarray, n: int) -> None:
+    if matrix.shape != (n, n):
+        raise ValueError(f"`{name}` must be a {n} x {n} matrix, got shape {matrix.shape}")
+    scale = max(float(np.max(np.abs(matrix))), np.finfo(float).tiny)
+    if np.max(np.abs(matrix - matrix.T)) > 1e-12 * scale:
+        raise ValueError(f"`{name}` must be symmetric")
+
+
+def _smallest_eigenvalue(matrix: np.ndarray) -> float:
+    return float(np.linalg.eigvalsh(matrix)[0])
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Linear mass, stiffness and damping with joints attached.
+
+    Parameters
+    ----------
+    mass : array_like, shape (n_dof, n_dof)
+        Mass matrix (mass), symmetric positive definite.
+    stiffness : array_like, shape (n_dof, n_dof)
+        Stiffness of the linear part (force/length), symmetric positive
+        semi-definite. The joints' stiffness is not included.
+    damping : array_like, shape (n_dof, n_dof)
+        Viscous damping (force*time/length), symmetric positive semi-definite.
+    joints : sequence of Joint
+        The joints, in the order of the rows of `connections`.
+    connections : array_like, shape (n_joints, n_dof)
+        Row ``j`` is ``b_j``: the stretch of joint ``j`` is ``b_j @ x``.
+    dof_names : sequence of str
+        One unique name per DOF.
+    name : str
+        Free text shown in reports.
+    """
+
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    joints: tuple = ()
+    connections: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    dof_names: tuple = ()
+    name: str = ""
+
+    def __post_init__(self):
+        mass = np.atleast_2d(_validate.finite_array("mass", self.mass))
+        n = mass.shape[0]
+        _check_square("mass", mass, n)
+        stiffness = np.atleast_2d(_validate.finite_array("stiffness", self.stiffness))
+        damping = np.atleast_2d(_validate.finite_array("damping", self.damping))
+        _check_square("stiffness", stiffness, n)
+        _check_square("damping", damping, n)
+        if _smallest_eigenvalue(mass) <= 1e-14 * np.max(np.abs(mass)):
+            raise ValueError("`mass` must be positive definite")
+        for label, matrix in (("stiffness", stiffness), ("damping", damping)):
+            scale = max(float(np.max(np.abs(matrix))), np.finfo(float).tiny)
+            if _smallest_eigenvalue(matrix) < -1e-10 * scale:
+                raise ValueError(f"`{label}` must be positive semi-definite")
+        joints = tuple(self.joints)
+        for joint in joints:
+            if not isinstance(joint, Joint):
+                raise TypeError(f"`joints` must hold joint models, got {type(joint).__name__}")
+        if len({joint.name for joint in joints}) != len(joints):
+            raise ValueError("`joints` must have unique names")
+        connections = _validate.finite_array("connections", self.connections)
+        if len(joints) == 0:
+            connections = np.zeros((0, n))
+        connections = connections.reshape(len(joints), -1) if connections.ndim == 1 else connections
+        if connections.shape != (len(joints), n):
+            raise ValueError(
+                f"`connections` must have shape (n_joints, n_dof) = ({len(joints)}, {n}), got {connections.shape}"
+            )
+        for joint, row in zip(joints, connections):
+            if not np.any(row != 0.0):
+                raise ValueError(f"connection vector of joint '{joint.name}' must not be zero")
+        dof_names = tuple(self.dof_names) if self.dof_names else tuple(f"x{i + 1}" for i in range(n))
+        if len(dof_names) != n or len(set(dof_names)) != n:
+            raise ValueError(f"`dof_names` must be {n} unique names, got {dof_names}")
+        for name, value in (("mass", mass), ("stiffness", stiffness), ("damping", damping), ("connections", connections)):
+            value = np.array(value, dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "joints", joints)
+        object.__setattr__(self, "dof_names", dof_names)
+
+    @classmethod
+    def single_dof(cls, mass: float, stiffness: float, damping: float, joint: Joint | None = None, name: str = ""):
+        """The SDF system of the paper's Fig. 1: one mass, spring, damper, joint to ground.
+
+        Parameters
+        ----------
+        mass : float
+            Mass (mass), > 0.
+        stiffness : float
+            Spring to ground (force/length), >= 0.
+        damping : float
+            Viscous damper to ground (force*time/length), >= 0.
+        joint : Joint or None
+            Joint between the mass and ground.
+        """
+        _validate.positive("mass", mass)
+        _validate.non_negative("stiffness", stiffness)
+        _validate.non_negative("damping", damping)
+        joints = () if joint is None else (joint,)
+        return cls(
+            mass=[[mass]],
+            stiffness=[[stiffness]],
+            damping=[[damping]],
+            joints=joints,
+            connections=np.ones((len(joints), 1)),
+            dof_names=("x1",),
+            name=name,
+        )
+
+    @property
+    def n_dof(self) -> int:
+        return self.mass.shape[0]
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joints)
+
+    def joint_index(self, name: str) -> int:
+        """Index of the joint called `name`."""
+        for index, joint in enumerate(self.joints):
+            if joint.name == name:
+                return index
+        raise ValueError(f"unknown joint {name!r}; joints are {[joint.name for joint in self.joints]}")
+
+    def dof_index(self, name: str) -> int:
+        """Index of the DOF called `name`."""
+        try:
+            return self.dof_names.index(name)
+        except ValueError:
+            raise ValueError(f"unknown DOF {name!r}; DOFs are {list(self.dof_names)}") from None
+
+    def with_joint(self, name: str, joint: Joint) -> "Structure":
+        """A copy with joint `name` replaced by `joint`."""
+        joints = list(self.joints)
+        joints[self.joint_index(name)] = joint
+        return replace(self, joints=tuple(joints))
+
+    def stuck_stiffness(self) -> np.ndarray:
+        """``K + sum_j k_j b_j b_j^T``: the stiffness with every joint stuck."""
+        b = self.connections
+        k = np.array([joint.stuck_stiffness for joint in self.joints])
+        return self.stiffness + (b.T * k) @ b
+
+    def release_sliders(self, displacement) -> np.ndarray:
+        """Slider positions after a quasi-static push from rest to `displacement`.
+
+        The push follows the straight path ``s * x0``, ``0 <= s <= 1``
+        (NOTES.md §1): each joint's stretch grows monotonically to
+        ``e = b @ x0``, so its slider ends at ``sign(e) max(|e| - x_crit, 0)``.
+        Only for joints with a slider (``x_crit``).
+
+        Parameters
+        ----------
+        displacement : array_like, shape (n_dof,)
+            Initial displacement (length).
+
+        Returns
+        -------
+        ndarray, shape (n_joints,)
+            Slider positions (length).
+        """
+        x0 = np.asarray(displacement, dtype=float)
+        stretch = self.connections @ x0
+        x_crit = np.array([joint.x_crit for joint in self.joints])
+        return np.sign(stretch) * np.maximum(np.abs(stretch) - x_crit, 0.0)
+
+
+@dataclass(frozen=True)
+class Model:
+    """A structure and the initial displacement it is released from.
+
+    Parameters
+    ----------
+    structure : Structure
+    initial_displacement : array_like, shape (n_dof,)
+        Displacement reached by a quasi-static push from rest, released with
+        zero velocity (length).
+    name : str
+    """
+
+    structure: Structure
+    initial_displacement: np.ndarray
+    name: str = ""
+
+    def __post_init__(self):
+        if not isinstance(self.structure, Structure):
+            raise TypeError(f"`structure` must be a Structure, got {type(self.structure).__name__}")
+        x0 = _validate.finite_array("initial_displacement", self.initial_displacement).reshape(-1)
+        if x0.shape != (self.structure.n_dof,):
+            raise ValueError(
+                f"`initial_displacement` must have {self.structure.n_dof} entries, got {x0.shape[0]}"
+            )
+        x0.setflags(write=False)
+        object.__setattr__(self, "initial_displacement", x0)
+        if not self.name:
+            object.__setattr__(self, "name", self.structure.name)
