@@ -151,3 +151,81 @@ class TimeResponse:
         from jointdyn.plot import response
 
         return response.plot_time_response(self, ax=ax, dof=dof)
+
+
+@dataclass(frozen=True)
+class LinearizedSystem:
+    """Constant equivalent parameters of a single-DOF system (Amplitude Averaging).
+
+    Attributes
+    ----------
+    mass : float
+        (mass)
+    stiffness : float
+        ``kbar_eff = k + kbar_e`` (force/length), paper Eq. (17).
+    damping : float
+        ``cbar_eff = c + cbar_e`` (force*time/length), paper Eq. (16).
+    friction_stiffness, friction_damping : float
+        The joints' shares ``kbar_e`` and ``cbar_e``.
+    omega : float
+        ``sqrt(kbar_eff / m)`` (rad/s).
+    zeta : float
+        ``cbar_eff / (2 sqrt(m kbar_eff))`` (-).
+    b0_star : dict
+        Joint name -> ``B0* = B0 / x_crit`` of its stretch (-).
+    amplitude_range : tuple of float
+        ``(lower, upper)`` amplitude range the averages are taken over (length).
+    """
+
+    mass: float
+    stiffness: float
+    damping: float
+    friction_stiffness: float
+    friction_damping: float
+    omega: float
+    zeta: float
+    b0_star: dict
+    amplitude_range: tuple
+
+
+@dataclass(frozen=True)
+class DecayEstimate:
+    """Result of an approximate method (:mod:`jointdyn.estimate`).
+
+    Attributes
+    ----------
+    method : str
+        ``"half-cycle"`` or ``"amplitude-averaging"``.
+    labels : tuple of str
+        What each row describes: DOF names (single DOF) or mode labels.
+    t_end : float
+        End time (time).
+    extrema : tuple of Extrema
+        Predicted local extrema per label, ``0 < t <= t_end``.
+    envelope_time : ndarray, shape (n_times,)
+        Times of the predicted decay envelope (time).
+    envelope : ndarray, shape (n_labels, n_times)
+        Predicted amplitude envelope (length or modal coordinate).
+    linearized : LinearizedSystem or None
+        Equivalent constant system (Amplitude Averaging, single DOF).
+    modes : tuple or None
+        Per-mode linearisation (multi-DOF modal methods).
+    wall_time_s : float
+        Wall-clock time of the estimate (s).
+    """
+
+    method: str
+    labels: tuple
+    t_end: float
+    extrema: tuple
+    envelope_time: np.ndarray
+    envelope: np.ndarray
+    linearized: LinearizedSystem | None = None
+    modes: tuple | None = None
+    wall_time_s: float = 0.0
+
+    def plot(self, ax=None, row: int = 0):
+        """Predicted extrema and envelope of row `row`. Returns the axes."""
+        from jointdyn.plot import response
+
+        return response.plot_decay_estimate(self, ax=ax, row=row)

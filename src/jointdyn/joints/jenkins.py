@@ -262,3 +262,46 @@ def average_damping_star(b0_star):
     series = 2.0 / np.pi * (d / 2 - 2 * d**2 / 3 + 3 * d**3 / 4 - 4 * d**4 / 5 + 5 * d**5 / 6)
     value = np.where(d < 1e-3, series, closed)
     return float(value) if value.ndim == 0 else value
+
+
+def _integral_stiffness_star(b_star):
+    """``G(u) = integral_0^u k_e*(s) ds`` (``k_e* = 1`` below 1), closed form."""
+    u = np.asarray(b_star, dtype=float)
+    above = 1.0 + (_stiffness_star_antiderivative(np.maximum(u, 1.0)) - np.pi) / np.pi
+    return np.where(u <= 1.0, u, above)
+
+
+def _integral_damping_star(b_star):
+    """``H(u) = integral_0^u c_e*(s) ds = (2/pi)(ln u + 1/u - 1)`` for ``u >= 1``, else 0."""
+    u = np.maximum(np.asarray(b_star, dtype=float), 1.0)
+    return 2.0 / np.pi * (np.log(u) + 1.0 / u - 1.0)
+
+
+def mean_coefficients(joint: JenkinsJoint, lower, upper):
+    """Means of ``F_c(A)/A`` and ``-F_s(A)/A`` over ``lower <= A <= upper``, closed form.
+
+    Parameters
+    ----------
+    joint : JenkinsJoint
+    lower, upper : float
+        Stretch amplitude range (length), ``0 <= lower < upper``.
+
+    Returns
+    -------
+    stiffness, dissipation : float
+        Mean equivalent stiffness (force/length) and mean of ``-F_s/A``
+        (force/length); the friction damping at frequency ``omega`` is
+        ``dissipation / omega``.
+
+    Notes
+    -----
+    With ``u = A / x_crit``: ``F_c/A = k_d k_e*(u)`` and
+    ``-F_s/A = 2 k_d c_e*(u)`` (Eqs. 4-5, 24, 26), so both means are
+    differences of the antiderivatives of ``k_e*`` and ``c_e*``.
+    """
+    x_crit = joint.x_crit
+    lo, hi = lower / x_crit, upper / x_crit
+    width = hi - lo
+    stiffness = joint.stiffness * (_integral_stiffness_star(hi) - _integral_stiffness_star(lo)) / width
+    dissipation = 2.0 * joint.stiffness * (_integral_damping_star(hi) - _integral_damping_star(lo)) / width
+    return float(stiffness), float(dissipation)

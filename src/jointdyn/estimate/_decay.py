@@ -1,0 +1,34 @@
+"""Extrema and envelope of a linear damped oscillator released at an extremum."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def linear_extrema(t_start: float, value: float, sigma: float, omega_d: float, t_stop: float):
+    """Extrema after an extremum of value `value` at `t_start`, up to `t_stop`.
+
+    For ``x'' + 2 sigma x' + omega_n^2 x = 0`` released from rest, extrema are
+    ``pi / omega_d`` apart, alternate in sign and shrink by
+    ``exp(-sigma pi / omega_d)`` each. ``omega_d = 0`` (critically or
+    overdamped) gives no further extremum.
+
+    Returns
+    -------
+    times, values : ndarray
+        Extrema strictly after `t_start`, at most `t_stop`.
+    """
+    if omega_d <= 0.0 or t_stop <= t_start:
+        return np.empty(0), np.empty(0)
+    half_period = np.pi / omega_d
+    count = int(np.floor((t_stop - t_start) / half_period * (1 + 1e-15)))
+    k = np.arange(1, count + 1)
+    times = t_start + k * half_period
+    values = value * (-1.0) ** k * np.exp(-sigma * k * half_period)
+    keep = np.abs(values) > 0.0
+    return times[keep], values[keep]
+
+
+def damped_frequency(omega_n: float, zeta: float) -> float:
+    """``omega_n sqrt(1 - zeta^2)`` (rad/s), 0 when ``zeta >= 1``."""
+    return omega_n * np.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0

@@ -1,0 +1,197 @@
+"""The Amplitude Averaging (AA) method for a single-DOF structure (paper, Eqs. 16-27).
+
+The instantaneous joint stiffness ``F_c/B`` and dissipation term ``-F_s/B``
+are averaged over the nonlinear amplitude range ``[B_lin, B0]``
+(``B_lin = x_crit`` for one Jenkins joint)::
+
+    kbar_e = mean(F_c(B) / B),          kbar = k + kbar_e              (17)
+    cbar_e = mean(-F_s(B) / B) / omegabar,  omegabar = sqrt(kbar / m)   (16, 20)
+
+and the response is that of ``m x'' + (c + cbar_e) x' + kbar x = 0`` (18)
+until its envelope reaches ``B_lin``; from there on the joints are stuck and
+the system is linear with ``k + k_d`` and ``c``.
+
+For one Jenkins joint these are the paper's nondimensional forms
+``kbar_e = k_d kbar_e*(B0*)`` and ``cbar_e = c_o cbar_e*(B0*) / omegabar*``
+with ``c_o = 2 sqrt(m k_d)``, ``omegabar* = sqrt(k/k_d + kbar_e*)`` (19-27,
+Eq. 27 as corrected in NOTES.md).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import integrate
+
+from jointdyn import _validate
+from jointdyn.estimate import _decay, _single_dof
+from jointdyn.estimate.half_cycle import instantaneous_properties
+from jointdyn.results import DecayEstimate, Extrema, LinearizedSystem
+from jointdyn.structure import Model, Structure
+
+FREQUENCIES = ("averaged", "instantaneous")
+
+
+def b0_star(structure: Structure, amplitude: float) -> dict:
+    """Joint name -> ``B0* = |beta| B0 / linear_limit`` for displacement amplitude `amplitude`."""
+    return {
+        joint.name: float(abs(beta) * amplitude / joint.linear_limit)
+        for joint, beta in zip(structure.joints, structure.connections[:, 0])
+    }
+
+
+def linearize(structure: Structure, amplitude: float, lower: float | None = None, frequency: str = "averaged") -> LinearizedSystem:
+    """Equivalent constant stiffness and damping averaged over ``[lower, amplitude]``.
+
+    Parameters
+    ----------
+    structure : Structure
+        Single-DOF structure.
+    amplitude : float
+        Upper end of the range, normally the initial displacement ``B0`` (length).
+    lower : float or None
+        Lower end (length); None -> ``B_lin``, the amplitude below which all
+        joints are linear (``x_crit``). ``lower >= amplitude`` (the joints
+        never leave their linear range) gives the stuck linear system.
+    frequency : {"averaged", "instantaneous"}
+        ``"averaged"`` divides the averaged dissipation by the averaged
+        frequency ``omegabar`` (Eq. 20, the paper's nondimensional form);
+        ``"instantaneous"`` averages ``-F_s/(omega_n(B) B)`` with the
+        instantaneous frequency of Eq. (12) inside the integral (Eq. 16 read
+        literally; adaptive quadrature).
+
+    Returns
+    -------
+    LinearizedSystem
+    """
+    _single_dof.require_single_dof(structure, "amplitude-averaging")
+    amplitude = abs(_validate.real_scalar("amplitude", amplitude))
+    if frequency not in FREQUENCIES:
+        raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {frequency!r}")
+    if lower is None:
+        lower = _single_dof.linear_limit(structure)
+    else:
+        lower = _validate.non_negative("lower", lower)
+    mass = float(structure.mass[0, 0])
+    k_linear = float(structure.stiffness[0, 0])
+    c_linear = float(structure.damping[0, 0])
+    if amplitude <= lower:
+        k_joint, _ = _single_dof.joint_terms(structure, amplitude)
+        friction_damping = 0.0
+        lower = amplitude
+    else:
+        k_joint, dissipation = _single_dof.mean_joint_terms(structure, lower, amplitude)
+        if frequency == "averaged":
+            friction_damping = dissipation / np.sqrt((k_linear + k_joint) / mass)
+        else:
+            def integrand(b):
+                props = instantaneous_properties(structure, b)
+                return props["damping"] - c_linear
+
+            points = [p for p in (joint.linear_limit for joint in structure.joints) if lower < p < amplitude]
+            friction_damping = integrate.quad(integrand, lower, amplitude, points=points or None, limit=200)[0] / (amplitude - lower)
+    stiffness = k_linear + k_joint
+    damping = c_linear + friction_damping
+    return LinearizedSystem(
+        mass=mass,
+        stiffness=stiffness,
+        damping=damping,
+        friction_stiffness=k_joint,
+        friction_damping=friction_damping,
+        omega=float(np.sqrt(stiffness / mass)),
+        zeta=float(damping / (2.0 * np.sqrt(mass * stiffness))),
+        b0_star=b0_star(structure, amplitude),
+        amplitude_range=(float(lower), float(amplitude)),
+    )
+
+
+@dataclass(frozen=True)
+class AmplitudeAveraging:
+    """Amplitude Averaging options.
+
+    Parameters
+    ----------
+    frequency : {"averaged", "instantaneous"}
+        See :func:`linearize`.
+    n_envelope : int
+        Points of the returned envelope.
+    """
+
+    frequency: str = "averaged"
+    n_envelope: int = 400
+    name = "amplitude-averaging"
+
+    def __post_init__(self):
+        if self.frequency not in FREQUENCIES:
+            raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {self.frequency!r}")
+
+    def estimate(self, model: Model, t_end: float) -> DecayEstimate:
+        structure = model.structure
+        _single_dof.require_single_dof(structure, self.name)
+        start = time.perf_counter()
+        x0 = float(model.initial_displacement[0])
+        linear = linearize(structure, abs(x0), frequency=self.frequency)
+        b_lin = min(_single_dof.linear_limit(structure), abs(x0))
+        stuck = instantaneous_properties(structure, 0.0)
+        times, values, envelope_time, envelope = decay_with_handover(
+            x0, b_lin, linear.zeta * linear.omega, _decay.damped_frequency(linear.omega, linear.zeta),
+            stuck["zeta"] * stuck["omega_n"], stuck["omega_d"], t_end, self.n_envelope,
+        )
+        return DecayEstimate(
+            method=self.name,
+            labels=structure.dof_names,
+            t_end=float(t_end),
+            extrema=(Extrema(times, values),),
+            envelope_time=envelope_time,
+            envelope=envelope[np.newaxis, :],
+            linearized=linear,
+            wall_time_s=time.perf_counter() - start,
+        )
+
+
+def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t_end, n_envelope):
+    """Extrema and envelope: linearised decay from ``|x0|`` to ``b_lin``, then stuck decay.
+
+    Parameters
+    ----------
+    x0 : float
+        Initial displacement (or modal coordinate), released from rest.
+    b_lin : float
+        Amplitude where the joints stop slipping (handover), ``<= |x0|``.
+    sigma, omega_d : float
+        Decay rate ``zeta omega`` (1/time) and damped frequency (rad/s) of the
+        averaged system.
+    sigma_stuck, omega_d_stuck : float
+        The same for the stuck linear system.
+    t_end : float
+    n_envelope : int
+
+    Returns
+    -------
+    times, values, envelope_time, envelope : ndarray
+    """
+    amplitude = abs(x0)
+    if amplitude > b_lin and sigma > 0.0:
+        t_handover = np.log(amplitude / b_lin) / sigma
+    else:
+        t_handover = 0.0 if amplitude <= b_lin else np.inf
+    times, values = _decay.linear_extrema(0.0, x0, sigma, omega_d, min(t_handover, t_end))
+    if t_handover < t_end:
+        if len(times):
+            t_last, v_last = times[-1], values[-1]
+        else:
+            t_last, v_last = 0.0, x0
+        # restart at the last slipping extremum with the amplitude the stuck envelope gives there
+        v_start = np.sign(v_last) * b_lin * np.exp(-sigma_stuck * (t_last - t_handover))
+        more_t, more_v = _decay.linear_extrema(t_last, v_start, sigma_stuck, omega_d_stuck, t_end)
+        times = np.concatenate([times, more_t])
+        values = np.concatenate([values, more_v])
+    envelope_time = np.unique(np.concatenate([np.linspace(0.0, t_end, n_envelope), [min(t_handover, t_end)]]))
+    envelope = np.where(
+        envelope_time <= t_handover,
+        amplitude * np.exp(-sigma * envelope_time),
+        b_lin * np.exp(-sigma_stuck * (envelope_time - t_handover)),
+    )
+    return times, values, envelope_time, envelope
