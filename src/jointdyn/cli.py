@@ -1,0 +1,312 @@
+"""The ``jointdyn`` command line: parse, call one library function, write results.
+
+Every failure caused by the input (bad model file, bad option) is one line
+on stderr and exit code 2; outputs are written only after the computation
+succeeded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from jointdyn import io
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message):
+        raise _UsageError(f"{self.prog}: {message}")
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not np.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative finite number, got {text!r}")
+    return value
+
+
+def _default_t_end(model) -> float:
+    """30 periods of the lowest stuck mode."""
+    structure = model.structure
+    omega = np.sqrt(np.min(np.linalg.eigvals(np.linalg.solve(structure.mass, structure.stuck_stiffness())).real))
+    return float(30 * 2 * np.pi / omega)
+
+
+def _extrema_json(labels, extrema) -> dict:
+    return {label: e.as_pairs() for label, e in zip(labels, extrema)}
+
+
+def _save_figure(fig, path):
+    from jointdyn.plot import figures
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    figures.save(fig, path)
+
+
+def cmd_simulate(args) -> int:
+    from jointdyn.simulate import RK4, simulate
+
+    model = io.load_model(args.model)
+    t_end = args.t_end or _default_t_end(model)
+    method = RK4(dt=args.dt) if args.method == "rk4" and args.dt else args.method
+    if args.dt and args.method != "rk4":
+        raise ValueError("`--dt` applies to `--method rk4` only")
+    modes = io.read_modes(args.modes, model) if args.modes else None
+    times = np.linspace(0.0, t_end, 2001) if args.plot else None
+    response = simulate(model, t_end, method=method, output_times=times, modes=modes)
+    names = model.structure.dof_names
+    payload = {
+        "method": response.method,
+        "dofs": list(names),
+        "extrema": _extrema_json(names, response.extrema),
+        "rest_position": None if response.rest_position is None
+        else {name: float(x) for name, x in zip(names, response.rest_position)},
+        "n_events": response.n_events,
+        "energy": response.energy.as_dict(),
+        "wall_time_s": response.wall_time_s,
+    }
+    if response.modal_extrema is not None:
+        payload["modal_extrema"] = {str(i): e.as_pairs() for i, e in enumerate(response.modal_extrema)}
+    _print_summary(model, payload)
+    if args.plot:
+        from jointdyn.plot.response import new_axes
+
+        ax = new_axes(size=(8, 4))
+        for dof in range(model.structure.n_dof):
+            response.plot(ax=ax, dof=dof)
+        ax.set_title(model.name)
+        _save_figure(ax.figure, args.plot)
+    if args.json:
+        io.write_json(args.json, payload)
+    return 0
+
+
+def _print_summary(model, payload):
+    energy = payload.get("energy")
+    line = f"{model.name or 'model'}: {payload['method']}"
+    if "extrema" in payload:
+        counts = ", ".join(f"{k}: {len(v)} extrema" for k, v in payload["extrema"].items())
+        line += f"; {counts}"
+    if energy:
+        residual = energy["initial"] - energy["remaining"] - energy["viscous"] - energy["friction"]
+        line += f"; energy residual {residual:.2e} of {energy['initial']:.4g}"
+    print(line)
+
+
+def cmd_estimate(args) -> int:
+    from jointdyn.estimate import AmplitudeAveraging, HalfCycle, estimate
+
+    model = io.load_model(args.model)
+    t_end = args.t_end or _default_t_end(model)
+    if args.modal_variant and args.method != "amplitude-averaging":
+        raise ValueError("`--modal-variant` applies to `--method amplitude-averaging` only")
+    if args.method == "half-cycle":
+        method = HalfCycle()
+    elif model.structure.n_dof > 1:
+        from jointdyn.estimate.modal import ModalAmplitudeAveraging
+
+        method = ModalAmplitudeAveraging(variant=args.modal_variant or "physical")
+    else:
+        method = AmplitudeAveraging()
+    result = estimate(model, t_end, method=method)
+    payload = {"method": args.method, "extrema": _extrema_json(result.labels, result.extrema)}
+    if result.linearized is not None:
+        lin = result.linearized
+        payload.update({"stiffness": lin.stiffness, "damping": lin.damping, "omega": lin.omega, "zeta": lin.zeta,
+                        "B0_star": lin.b0_star})
+    if result.modes:
+        payload["modes"] = [io.mode_json(mode, model.structure) for mode in result.modes]
+    print(f"{model.name or 'model'}: {args.method}; " + ", ".join(
+        f"{label}: {len(e)} extrema" for label, e in zip(result.labels, result.extrema)))
+    if args.plot:
+        ax = result.plot()
+        ax.set_title(model.name)
+        _save_figure(ax.figure, args.plot)
+    if args.json:
+        io.write_json(args.json, payload)
+    return 0
+
+
+def cmd_optimize(args) -> int:
+    from jointdyn import optimize
+
+    model = io.load_model(args.model)
+    if args.criterion == "range" and not args.range:
+        raise ValueError("`--range A_low A_high` is required with `--criterion range`")
+    if args.range and args.criterion != "range":
+        raise ValueError("`--range` applies to `--criterion range` only")
+    if model.structure.n_dof > 1 or args.mode is not None or args.joints:
+        return _optimize_modal(args, model)
+    if not args.joint:
+        raise ValueError("`--joint NAME` is required")
+    if args.verify_points < 3:
+        raise ValueError(f"`--verify-points` must be at least 3, got {args.verify_points}")
+    result = optimize.optimize_joint(model, args.joint, args.criterion, amplitude_range=args.range)
+    payload = {"criterion": result.criterion, "joint": result.joint, "slip_force": result.slip_force,
+               "B0_star": result.b0_star, "objective": result.objective}
+    if result.normal_load is not None:
+        payload["normal_load"] = result.normal_load
+    print(f"{args.joint}: slip_force = {result.slip_force:.6g}, B0* = {result.b0_star:.5g}, "
+          f"{args.criterion} = {result.objective:.6g}")
+    if args.verify or args.plot:
+        forces = result.slip_force * np.geomspace(0.25, 4.0, args.verify_points)
+        t_end = args.t_end or 4 * _default_t_end(model)
+        verification = _with_progress(args.verify_points, "exact sweep", lambda step: optimize.verify(
+            model, args.joint, args.criterion, forces, t_end, amplitude_range=args.range, progress=step))
+        payload["verification"] = {
+            "slip_force": verification.slip_force.tolist(), "B0_star": verification.b0_star.tolist(),
+            "predicted": verification.predicted.tolist(), "measured": verification.measured.tolist(),
+            "best_slip_force_predicted": verification.best_predicted,
+            "best_slip_force_measured": verification.best_measured,
+        }
+        print(f"exact sweep: best slip_force = {verification.best_measured:.6g} "
+              f"(predicted {verification.best_predicted:.6g})")
+        if args.plot:
+            ax = verification.plot()
+            _save_figure(ax.figure, args.plot)
+    if args.json:
+        io.write_json(args.json, payload)
+    return 0
+
+
+def _optimize_modal(args, model) -> int:
+    from jointdyn import optimize
+
+    if not hasattr(optimize, "optimize_modal"):
+        raise ValueError("multi-DOF optimisation is not available in this version")
+    joints = args.joints or ([args.joint] if args.joint else [j.name for j in model.structure.joints])
+    result = optimize.optimize_modal(model, joints, mode=args.mode or 0, criterion=args.criterion)
+    payload = result.as_dict()
+    print(result.summary())
+    if args.json:
+        io.write_json(args.json, payload)
+    return 0
+
+
+def _with_progress(total, description, run):
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc=description, file=sys.stderr, disable=None, leave=False) as bar:
+        return run(bar.update)
+
+
+def cmd_compare(args) -> int:
+    from jointdyn.compare import compare
+
+    model = io.load_model(args.model)
+    t_end = args.t_end or _default_t_end(model)
+    comparison = compare(model, t_end)
+    print(comparison.table())
+    payload = {"model": model.name, "t_end": t_end, "rows": [row.__dict__ for row in comparison.rows]}
+    if args.plot:
+        ax = comparison.plot()
+        _save_figure(ax.figure, args.plot)
+    if args.json:
+        io.write_json(args.json, payload)
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from jointdyn import report
+
+    path = report.reproduce(Path(args.out), progress=True)
+    print(f"report written to {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="jointdyn", description="Transient response of friction-joint-dominated structures.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def outputs(p, plot=True):
+        p.add_argument("--json", metavar="FILE", help="write the result as JSON")
+        if plot:
+            p.add_argument("--plot", metavar="FILE", help="write a PNG figure")
+
+    p = sub.add_parser("simulate", help="time integration (exact event-driven or RK4)")
+    p.add_argument("model", help="model file (TOML)")
+    p.add_argument("--method", choices=["exact", "rk4"], default="exact")
+    p.add_argument("--t-end", type=_positive, help="end time (default: 30 stuck periods)")
+    p.add_argument("--dt", type=_positive, help="RK4 time step")
+    p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
+    outputs(p)
+    p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("estimate", help="Half-Cycle or Amplitude Averaging estimate")
+    p.add_argument("model")
+    p.add_argument("--method", choices=["half-cycle", "amplitude-averaging"], required=True)
+    p.add_argument("--t-end", type=_positive)
+    p.add_argument("--modal-variant", choices=["appendix", "physical"], help="multi-DOF AA variant")
+    outputs(p)
+    p.set_defaults(run=cmd_estimate)
+
+    p = sub.add_parser("optimize", help="slip force / normal load that maximises damping")
+    p.add_argument("model")
+    p.add_argument("--joint", help="joint to tune")
+    p.add_argument("--joints", nargs="+", metavar="NAME", help="several joints to tune (multi-DOF)")
+    p.add_argument("--mode", type=int, help="mode to damp (0-based, lowest first; multi-DOF)")
+    p.add_argument("--criterion", required=True,
+                   choices=["average-damping", "average-damping-ratio", "first-swing", "range"])
+    p.add_argument("--range", nargs=2, type=_non_negative, metavar=("A_LOW", "A_HIGH"))
+    p.add_argument("--verify", action="store_true", help="check by exact integration over a slip-force sweep")
+    p.add_argument("--verify-points", type=int, default=25)
+    p.add_argument("--t-end", type=_positive, help="integration time per verification point")
+    outputs(p)
+    p.set_defaults(run=cmd_optimize)
+
+    p = sub.add_parser("compare", help="exact, RK4, Half-Cycle and AA on one model")
+    p.add_argument("model")
+    p.add_argument("--t-end", type=_positive)
+    outputs(p)
+    p.set_defaults(run=cmd_compare)
+
+    p = sub.add_parser("reproduce", help="regenerate the paper's figures and a report")
+    p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")
+    p.set_defaults(run=cmd_reproduce)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.run(args)
+    except _UsageError as error:
+        print(str(error), file=sys.stderr)
+        return 2
+    except (ValueError, TypeError, OSError) as error:
+        print(f"jointdyn: error: {_one_line(error)}", file=sys.stderr)
+        return 2
+    except RuntimeError as error:  # a numerical failure, not bad input
+        print(f"jointdyn: failed: {_one_line(error)}", file=sys.stderr)
+        return 1
+
+
+def _one_line(error: Exception) -> str:
+    return " ".join(str(error).split())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

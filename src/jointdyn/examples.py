@@ -1,0 +1,92 @@
+"""Built-in models: the paper's examples, ready to run.
+
+The single-DOF cases use the paper's nondimensionalisation of Fig. 2:
+``m = k + k_d = mu N / k_d = 1`` (stuck natural frequency 1, ``x_crit = 1``)
+and ``c = 0.02``, so ``eps = k_d / (k + k_d)`` is ``k_d`` itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jointdyn.joints.jenkins import JenkinsJoint
+from jointdyn.structure import Model, Structure
+
+FIGURE_2_EPS = (0.1, 0.5, 0.7, 0.9)
+FIGURE_2_B0 = 5.0
+
+
+def single_dof(eps: float, b0: float = FIGURE_2_B0, damping: float = 0.02, slip_force: float | None = None) -> Model:
+    """The Fig. 1 system with ``m = k + k_d = 1``, ``k_d = eps``.
+
+    Parameters
+    ----------
+    eps : float
+        ``k_d / (k + k_d)``, in (0, 1].
+    b0 : float
+        Release displacement (length).
+    damping : float
+        Viscous ``c``.
+    slip_force : float or None
+        ``mu N``; default ``k_d`` (``x_crit = 1``).
+    """
+    if not 0.0 < eps <= 1.0:
+        raise ValueError(f"`eps` must be in (0, 1], got {eps}")
+    joint = JenkinsJoint("J1", stiffness=eps, slip_force=eps if slip_force is None else slip_force)
+    structure = Structure.single_dof(mass=1.0, stiffness=1.0 - eps, damping=damping, joint=joint,
+                                     name=f"single DOF, eps = {eps:g}")
+    return Model(structure, [b0])
+
+
+def two_dof(slip_force: float = 0.1, initial_displacement=(1.0, -1.0)) -> Model:
+    """The paper's two-DOF system of Figs. 5-8.
+
+    ``m1 = m2 = 1``, ``k1 = k3 = 1``, ``k2 = 2``, ``c1 = c2 = 0.01`` (mass to
+    ground), a Jenkins joint between the masses with ``k_d = 0.25`` and
+    ``mu N = slip_force`` (0.1 in Fig. 6, 0.35 in Fig. 7).
+    """
+    k1, k2, k3 = 1.0, 2.0, 1.0
+    stiffness = np.array([[k1 + k3, -k3], [-k3, k2 + k3]])
+    joint = JenkinsJoint("J1", stiffness=0.25, slip_force=slip_force)
+    structure = Structure(
+        mass=np.eye(2),
+        stiffness=stiffness,
+        damping=0.01 * np.eye(2),
+        joints=(joint,),
+        connections=np.array([[1.0, -1.0]]),
+        dof_names=("x1", "x2"),
+        name=f"two DOF, muN = {slip_force:g}",
+    )
+    return Model(structure, np.asarray(initial_displacement, dtype=float))
+
+
+def chain(n_dof: int = 5, joints_at=(0, 2, 4), stiffness: float = 1.0, joint_stiffness: float = 0.5,
+          slip_force: float = 0.2, damping: float = 0.01, initial_displacement=None) -> Model:
+    """A fixed-free chain of unit masses and springs with Jenkins joints across chosen springs.
+
+    Spring ``i`` connects DOF ``i-1`` (ground for ``i = 0``) to DOF ``i``; a
+    joint at index ``i`` sits in parallel with spring ``i``. Dampers of
+    `damping` connect each mass to ground. Default release: the first static
+    mode shape of the stuck chain scaled to tip displacement 3.
+    """
+    n = int(n_dof)
+    if n < 1:
+        raise ValueError(f"`n_dof` must be >= 1, got {n_dof}")
+    names = tuple(f"x{i + 1}" for i in range(n))
+    K = np.zeros((n, n))
+    connections = []
+    for i in range(n):
+        b = np.zeros(n)
+        b[i] = 1.0
+        if i > 0:
+            b[i - 1] = -1.0
+        K += stiffness * np.outer(b, b)
+        if i in joints_at:
+            connections.append(b)
+    joints = tuple(JenkinsJoint(f"J{i + 1}", joint_stiffness, slip_force) for i in joints_at)
+    structure = Structure(mass=np.eye(n), stiffness=K, damping=damping * np.eye(n), joints=joints,
+                          connections=np.array(connections).reshape(len(joints), n), dof_names=names,
+                          name=f"chain, {n} DOF, {len(joints)} joints")
+    if initial_displacement is None:
+        initial_displacement = 3.0 * np.arange(1, n + 1) / n
+    return Model(structure, np.asarray(initial_displacement, dtype=float))

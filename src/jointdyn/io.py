@@ -1,0 +1,372 @@
+"""Model files (TOML), matrices from files, and JSON results.
+
+A model file describes DOFs, springs, dampers and joints between DOFs (or a
+DOF and ``ground``), or linear matrices from files, and the initial
+displacement::
+
+    name = "Fig. 2, eps = 0.5"
+    [[dof]]
+    name = "x1"
+    mass = 1.0
+    [[spring]]
+    between = ["x1", "ground"]
+    stiffness = 0.5
+    [[damper]]
+    between = ["x1", "ground"]
+    damping = 0.02
+    [[joint]]
+    name = "J1"
+    type = "jenkins"            # or "measured", with loops = "file.csv"
+    between = ["x1", "ground"]
+    stiffness = 0.5
+    slip_force = 0.5            # or friction_coefficient and normal_load
+    [initial]
+    displacement = { x1 = 5.0 }
+
+Instead of ``[[dof]]``, ``[[spring]]`` and ``[[damper]]`` a ``[matrices]``
+table may give ``mass``, ``stiffness`` and optionally ``damping`` as NumPy
+``.npy``/``.npz`` or Matrix Market ``.mtx`` files and ``dofs`` (the DOF
+names); joints then connect DOF names (``between``) or give a connection
+vector ``connection = [...]`` (``b @ x`` is the stretch). Paths are relative
+to the model file. Every problem is reported as a :class:`ModelError`
+naming the file, the table and the requirement.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from jointdyn.joints.jenkins import JenkinsJoint
+from jointdyn.structure import Model, Structure
+
+GROUND = "ground"
+
+
+class ModelError(ValueError):
+    """A model file that cannot be used; the message says where and why."""
+
+
+_TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices"}
+_DOF_KEYS = {"name", "mass"}
+_SPRING_KEYS = {"between", "stiffness"}
+_DAMPER_KEYS = {"between", "damping"}
+_JOINT_KEYS = {"name", "type", "between", "connection", "stiffness", "slip_force", "friction_coefficient",
+               "normal_load", "loops"}
+_INITIAL_KEYS = {"displacement"}
+_MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
+JOINT_TYPES = ("jenkins", "measured")
+
+
+def _unknown(where: str, table: dict, allowed: set) -> None:
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise ModelError(f"{where}: unknown key {extra[0]!r}; allowed keys are {sorted(allowed)}")
+
+
+def _number(where: str, table: dict, key: str, positive: bool = True, required: bool = True):
+    if key not in table:
+        if required:
+            raise ModelError(f"{where}: missing field `{key}`")
+        return None
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ModelError(f"{where}: `{key}` must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ModelError(f"{where}: `{key}` must be finite, got {value}")
+    if positive and value <= 0.0:
+        raise ModelError(f"{where}: `{key}` must be positive, got {value}")
+    if not positive and value < 0.0:
+        raise ModelError(f"{where}: `{key}` must be non-negative, got {value}")
+    return value
+
+
+def _list_of_tables(where: str, data: dict, key: str) -> list:
+    items = data.get(key, [])
+    if not isinstance(items, list) or not all(isinstance(item, dict) for item in items):
+        raise ModelError(f"{where}: `{key}` must be an array of tables ([[{key}]])")
+    return items
+
+
+def _between(where: str, table: dict, dof_names: list) -> np.ndarray:
+    pair = table.get("between")
+    if pair is None:
+        raise ModelError(f"{where}: missing field `between`")
+    if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(p, str) for p in pair)):
+        raise ModelError(f"{where}: `between` must be two names, a DOF and a DOF or 'ground', got {pair!r}")
+    if pair[0] == pair[1]:
+        raise ModelError(f"{where}: `between` must name two different ends, got {pair!r}")
+    vector = np.zeros(len(dof_names))
+    for sign, end in zip((1.0, -1.0), pair):
+        if end == GROUND:
+            continue
+        if end not in dof_names:
+            raise ModelError(f"{where}: unknown DOF {end!r} in `between`; DOFs are {dof_names}")
+        vector[dof_names.index(end)] = sign
+    return vector
+
+
+def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
+    if not isinstance(value, str):
+        raise ModelError(f"{where}: `{key}` must be a file name (.npy, .npz or .mtx), got {value!r}")
+    path = (base / value).resolve()
+    if not path.is_file():
+        raise ModelError(f"{where}: `{key}` file {str(path)!r} does not exist")
+    try:
+        if path.suffix == ".npy":
+            matrix = np.load(path, allow_pickle=False)
+        elif path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as archive:
+                names = list(archive.keys())
+                if len(names) != 1:
+                    raise ModelError(f"{where}: `{key}` archive {path.name} must hold exactly one array, has {names}")
+                matrix = archive[names[0]]
+        elif path.suffix == ".mtx":
+            from scipy.io import mmread
+
+            matrix = mmread(path)
+            matrix = matrix.toarray() if hasattr(matrix, "toarray") else np.asarray(matrix)
+        else:
+            raise ModelError(f"{where}: `{key}` must be a .npy, .npz or .mtx file, got {path.name}")
+    except ModelError:
+        raise
+    except Exception as error:  # a corrupt file: report it as a model problem
+        raise ModelError(f"{where}: cannot read `{key}` file {path.name}: {error}") from None
+    matrix = np.asarray(matrix, dtype=float)
+    if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
+        raise ModelError(f"{where}: `{key}` must be a square matrix, got shape {matrix.shape}")
+    return matrix
+
+
+def _joint(where: str, table: dict, dof_names: list, base: Path):
+    _unknown(where, table, _JOINT_KEYS)
+    name = table.get("name")
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"{where}: missing field `name` (a non-empty string)")
+    kind = table.get("type", "jenkins")
+    if kind not in JOINT_TYPES:
+        raise ModelError(f"{where}: `type` must be one of {list(JOINT_TYPES)}, got {kind!r}")
+    if ("between" in table) == ("connection" in table):
+        raise ModelError(f"{where}: give exactly one of `between` or `connection`")
+    if "between" in table:
+        vector = _between(where, table, dof_names)
+    else:
+        vector = np.asarray(table["connection"], dtype=float) if isinstance(table["connection"], list) else None
+        if vector is None or vector.shape != (len(dof_names),) or not np.all(np.isfinite(vector)):
+            raise ModelError(f"{where}: `connection` must be a list of {len(dof_names)} finite numbers")
+        if not np.any(vector):
+            raise ModelError(f"{where}: `connection` must not be all zeros")
+    if kind == "jenkins":
+        if "loops" in table:
+            raise ModelError(f"{where}: `loops` is only for type 'measured'")
+        stiffness = _number(where, table, "stiffness")
+        has_slip = "slip_force" in table
+        has_load = "friction_coefficient" in table or "normal_load" in table
+        if has_slip and "normal_load" in table:
+            raise ModelError(f"{where}: give `slip_force` or `friction_coefficient` and `normal_load`, not both")
+        if has_slip:
+            mu = _number(where, table, "friction_coefficient", required=False)
+            joint = JenkinsJoint(name, stiffness, _number(where, table, "slip_force"), mu)
+        elif has_load:
+            joint = JenkinsJoint.from_normal_load(name, stiffness, _number(where, table, "friction_coefficient"),
+                                                  _number(where, table, "normal_load"))
+        else:
+            raise ModelError(f"{where}: missing field `slip_force` (or `friction_coefficient` and `normal_load`)")
+    else:
+        from jointdyn.joints import measured
+
+        for key in ("stiffness", "slip_force", "normal_load", "friction_coefficient"):
+            if key in table:
+                raise ModelError(f"{where}: `{key}` does not apply to a measured joint (its loops define it)")
+        loops = table.get("loops")
+        if not isinstance(loops, str):
+            raise ModelError(f"{where}: missing field `loops` (the CSV file of measured loops)")
+        path = (base / loops).resolve()
+        if not path.is_file():
+            raise ModelError(f"{where}: loops file {str(path)!r} does not exist")
+        try:
+            joint = measured.MeasuredJoint.from_loops(name, measured.read_loops_csv(path))
+        except (ValueError, TypeError) as error:
+            raise ModelError(f"{where}: {error}") from None
+    return joint, vector
+
+
+def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Model:
+    """Build a :class:`Model` from a parsed TOML document.
+
+    Parameters
+    ----------
+    data : dict
+        The document (``tomllib.loads`` output).
+    base : Path
+        Folder that relative file names refer to.
+    source : str
+        Name used in error messages.
+    """
+    _unknown(source, data, _TOP_KEYS)
+    name = data.get("name", "")
+    if not isinstance(name, str):
+        raise ModelError(f"{source}: `name` must be a string")
+    if "matrices" in data:
+        for key in ("dof", "spring", "damper"):
+            if key in data:
+                raise ModelError(f"{source}: [matrices] and [[{key}]] cannot be combined")
+        table = data["matrices"]
+        where = f"{source}: [matrices]"
+        _unknown(where, table, _MATRIX_KEYS)
+        dof_names = table.get("dofs")
+        if not (isinstance(dof_names, list) and dof_names and all(isinstance(d, str) for d in dof_names)):
+            raise ModelError(f"{where}: `dofs` must be a non-empty list of DOF names")
+        if len(set(dof_names)) != len(dof_names) or GROUND in dof_names:
+            raise ModelError(f"{where}: `dofs` must be unique and must not use the name 'ground'")
+        for key in ("mass", "stiffness"):
+            if key not in table:
+                raise ModelError(f"{where}: missing field `{key}`")
+        mass = _load_matrix(where, base, table["mass"], "mass")
+        stiffness = _load_matrix(where, base, table["stiffness"], "stiffness")
+        damping = (_load_matrix(where, base, table["damping"], "damping") if "damping" in table
+                   else np.zeros_like(mass))
+        for key, matrix in (("mass", mass), ("stiffness", stiffness), ("damping", damping)):
+            if matrix.shape != (len(dof_names),) * 2:
+                raise ModelError(f"{where}: `{key}` is {matrix.shape[0]} x {matrix.shape[1]} but there are "
+                                 f"{len(dof_names)} DOFs")
+    else:
+        dofs = _list_of_tables(source, data, "dof")
+        if not dofs:
+            raise ModelError(f"{source}: no [[dof]] given (or a [matrices] table)")
+        dof_names, masses = [], []
+        for i, table in enumerate(dofs):
+            where = f"{source}: [[dof]] {i + 1}"
+            _unknown(where, table, _DOF_KEYS)
+            dof = table.get("name")
+            if not isinstance(dof, str) or not dof:
+                raise ModelError(f"{where}: missing field `name` (a non-empty string)")
+            if dof in dof_names or dof == GROUND:
+                raise ModelError(f"{where}: DOF name {dof!r} is repeated or reserved")
+            dof_names.append(dof)
+            masses.append(_number(f"{where} ({dof})", table, "mass"))
+        n = len(dof_names)
+        mass = np.diag(masses)
+        stiffness = np.zeros((n, n))
+        damping = np.zeros((n, n))
+        for key, field, matrix, positive in (("spring", "stiffness", stiffness, True),
+                                             ("damper", "damping", damping, False)):
+            for i, table in enumerate(_list_of_tables(source, data, key)):
+                where = f"{source}: [[{key}]] {i + 1}"
+                _unknown(where, table, _SPRING_KEYS if key == "spring" else _DAMPER_KEYS)
+                vector = _between(where, table, dof_names)
+                matrix += _number(where, table, field, positive=positive) * np.outer(vector, vector)
+    joints, connections = [], []
+    for i, table in enumerate(_list_of_tables(source, data, "joint")):
+        joint, vector = _joint(f"{source}: [[joint]] {i + 1}", table, list(dof_names), base)
+        if joint.name in [j.name for j in joints]:
+            raise ModelError(f"{source}: [[joint]] {i + 1}: joint name {joint.name!r} is repeated")
+        joints.append(joint)
+        connections.append(vector)
+    initial = data.get("initial")
+    if not isinstance(initial, dict):
+        raise ModelError(f"{source}: missing table [initial] with `displacement`")
+    _unknown(f"{source}: [initial]", initial, _INITIAL_KEYS)
+    displacement = initial.get("displacement")
+    if not isinstance(displacement, dict) or not displacement:
+        raise ModelError(f"{source}: [initial]: `displacement` must be a table of DOF name -> value")
+    x0 = np.zeros(len(dof_names))
+    for dof, value in displacement.items():
+        if dof not in dof_names:
+            raise ModelError(f"{source}: [initial]: unknown DOF {dof!r} in `displacement`; DOFs are {list(dof_names)}")
+        x0[list(dof_names).index(dof)] = _signed(source, dof, value)
+    try:
+        structure = Structure(mass=mass, stiffness=stiffness, damping=damping, joints=tuple(joints),
+                              connections=np.array(connections).reshape(len(joints), len(dof_names)),
+                              dof_names=tuple(dof_names), name=name)
+        return Model(structure, x0, name=name)
+    except (ValueError, TypeError) as error:
+        raise ModelError(f"{source}: {error}") from None
+
+
+def _signed(source: str, dof: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise ModelError(f"{source}: [initial]: displacement of {dof!r} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def load_model(path) -> Model:
+    """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"{path}: no such model file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ModelError(f"{path}: not valid TOML: {error}") from None
+    return parse_model(data, base=path.parent, source=str(path))
+
+
+def write_json(path, payload: dict) -> None:
+    """Write `payload` as JSON atomically (temporary file, then rename); NaN refused."""
+    path = Path(path)
+    text = json.dumps(payload, indent=2, allow_nan=False)
+    _atomic_write(path, text.encode("utf-8"))
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+
+
+def mode_json(mode, structure: Structure) -> dict:
+    """A linearised mode as written by ``jointdyn estimate --json`` (``modes`` list entry)."""
+    return {
+        "omega": float(mode.omega),
+        "zeta": float(mode.zeta),
+        "shape": {name: float(value) for name, value in zip(structure.dof_names, mode.shape)},
+        "modal_initial_displacement": float(mode.modal_initial_displacement),
+        "B0_star": {name: float(value) for name, value in mode.b0_star.items()},
+        "iterations": int(mode.iterations),
+    }
+
+
+def read_modes(path, model: Model) -> np.ndarray:
+    """Mode shapes from a JSON file with a ``modes`` list (as :func:`mode_json` writes).
+
+    Returns
+    -------
+    ndarray, shape (n_dof, n_modes)
+        Columns are the shapes, in the model's DOF order.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"{path}: no such modes file")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ModelError(f"{path}: not valid JSON: {error}") from None
+    modes = data.get("modes") if isinstance(data, dict) else data
+    if not isinstance(modes, list) or not modes:
+        raise ModelError(f"{path}: must hold a non-empty `modes` list")
+    names = list(model.structure.dof_names)
+    columns = []
+    for i, mode in enumerate(modes):
+        shape = mode.get("shape") if isinstance(mode, dict) else None
+        if not isinstance(shape, dict) or set(shape) != set(names):
+            raise ModelError(f"{path}: modes[{i}].shape must give a value for each DOF {names}")
+        column = [shape[name] for name in names]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in column):
+            raise ModelError(f"{path}: modes[{i}].shape must hold finite numbers")
+        columns.append(column)
+    return np.array(columns, dtype=float).T

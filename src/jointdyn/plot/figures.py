@@ -1,0 +1,119 @@
+"""The figures of the paper and of the reproduction report."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from jointdyn import decay
+from jointdyn.joints import jenkins
+from jointdyn.plot.response import new_axes, plot_decay_estimate, plot_time_response
+
+
+def figure_2_panel(ax, response, half_cycle, averaging, title: str):
+    """Exact response, Half-Cycle extrema and AA envelope (one panel of Fig. 2)."""
+    plot_time_response(response, ax=ax, label="exact", color="0.2")
+    plot_decay_estimate(averaging, ax=ax, points=False, color="tab:red")
+    plot_decay_estimate(half_cycle, ax=ax, envelope=False, color="tab:blue")
+    ax.set_title(title, fontsize=10)
+    ax.set_ylabel("x / x_crit")
+    return ax
+
+
+def figure_2(cases) -> Figure:
+    """Fig. 2: a 2 x 2 grid of :func:`figure_2_panel`; `cases` is a list of (title, exact, hc, aa)."""
+    fig = Figure(figsize=(11.0, 7.5), layout="constrained")
+    axes = fig.subplots(2, 2).ravel()
+    for ax, (title, exact, half_cycle, averaging) in zip(axes, cases):
+        figure_2_panel(ax, exact, half_cycle, averaging, title)
+    axes[0].legend(fontsize=8, loc="upper right")
+    fig.suptitle("Free decay: exact (line), Half-Cycle extrema (circles), Amplitude Averaging envelope (red)")
+    return fig
+
+
+def figure_3(points: dict) -> Figure:
+    """Fig. 3: ``k_e*``, ``c_e*``, ``kbar_e*``, ``cbar_e*`` against ``B0*``, with labelled points.
+
+    `points` maps a label (``"A"``...) to a ``B0*`` value on the ``cbar_e*`` curve,
+    ``"D"`` to the instantaneous optimum on ``c_e*``.
+    """
+    b = np.linspace(1.0, 10.0, 2000)
+    fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+    ax = fig.add_subplot()
+    ax.plot(b, jenkins.stiffness_star(b), "--", color="tab:blue", label="k_e* (instantaneous)")
+    ax.plot(b, jenkins.average_stiffness_star(b), "-", color="tab:blue", label="kbar_e* (averaged)")
+    ax.plot(b, jenkins.damping_star(b), "--", color="tab:red", label="c_e* (instantaneous)")
+    ax.plot(b, jenkins.average_damping_star(b), "-", color="tab:red", label="cbar_e* (averaged)")
+    for label, value in points.items():
+        curve = jenkins.damping_star if label == "D" else jenkins.average_damping_star
+        y = float(curve(value))
+        ax.plot([value], [y], "ko", ms=4)
+        ax.annotate(f"{label} ({value:.3g}, {y:.4f})", (value, y), textcoords="offset points", xytext=(4, 6),
+                    fontsize=8)
+    ax.set_xlabel("B0* = B0 k_d / (mu N)")
+    ax.set_ylabel("nondimensional stiffness and damping")
+    ax.set_ylim(0.0, 1.05)
+    ax.legend(fontsize=8)
+    ax.set_title("Instantaneous and averaged joint stiffness and damping (Jenkins joint)")
+    return fig
+
+
+def figure_4(responses: dict, verification=None) -> Figure:
+    """Fig. 4: decay envelopes (swing amplitude vs time) of systems differing in normal load.
+
+    `responses` maps a label to ``(TimeResponse, B0, x_crit)``; `verification`
+    (optional) adds a panel with the exact-measured and AA-predicted criterion
+    against ``B0*``.
+    """
+    ncols = 2 if verification is not None else 1
+    fig = Figure(figsize=(6.0 * ncols, 4.5), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, ncols))
+    ax = axes[0]
+    for label, (response, x0, x_crit) in responses.items():
+        mid, amp = decay.half_swings(response.extrema[0], x0)
+        line, = ax.plot(np.concatenate([[0.0], mid]), np.concatenate([[abs(x0)], amp]), "-o", ms=2.5, lw=1.0,
+                        label=label)
+        ax.axhline(x_crit, color=line.get_color(), lw=0.6, ls=":")
+    ax.set_yscale("log")
+    ax.set_xlabel("time")
+    ax.set_ylabel("swing amplitude (half peak-to-peak)")
+    ax.set_title("Exact decay envelopes (dotted: x_crit of each)", fontsize=10)
+    ax.legend(fontsize=8)
+    if verification is not None:
+        plot_verification(verification, ax=axes[1])
+    return fig
+
+
+def plot_verification(verification, ax=None):
+    """Criterion from AA (line) and measured on exact responses (points) against ``B0*``."""
+    ax = new_axes(ax)
+    order = np.argsort(verification.b0_star)
+    ax.plot(verification.b0_star[order], verification.predicted[order], "-", color="tab:red",
+            label="AA prediction")
+    ax.plot(verification.b0_star[order], verification.measured[order], "o", ms=3.5, color="0.2",
+            label="measured on exact response")
+    ax.set_xscale("log")
+    ax.set_xlabel("B0* of the tuned joint")
+    ax.set_ylabel(verification.criterion)
+    ax.set_title(f"Slip-force sweep, criterion '{verification.criterion}'", fontsize=10)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_comparison(comparison, ax=None, row: int = 0):
+    """Swing amplitudes of every method in a comparison, on a log axis."""
+    ax = new_axes(ax)
+    x0 = float(comparison.model.initial_displacement[row])
+    for name, result in comparison.results.items():
+        mid, amp = decay.half_swings(result.extrema[row], x0)
+        ax.semilogy(mid, amp, "-" if name in ("exact", "rk4") else "o", ms=3, lw=1.0, label=name)
+    ax.set_xlabel("time")
+    ax.set_ylabel("swing amplitude (half peak-to-peak)")
+    ax.legend(fontsize=8)
+    ax.set_title(comparison.model.name or "comparison", fontsize=10)
+    return ax
+
+
+def save(fig: Figure, path) -> None:
+    """Save `fig` as PNG at 130 dpi."""
+    fig.savefig(path, dpi=130)
