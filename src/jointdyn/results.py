@@ -189,13 +189,76 @@ class LinearizedSystem:
 
 
 @dataclass(frozen=True)
+class LinearizedMode:
+    """One converged linearised mode of a multi-DOF structure.
+
+    Attributes
+    ----------
+    index : int
+        Mode number, 1 = lowest frequency; the row label is ``f"mode {index}"``.
+    omega : float
+        Linearised frequency ``sqrt(k_i + kbar_e,i)`` of the modal SDF (rad/s).
+        In the ``"physical"`` variant it can differ slightly from the square
+        root of the eigenvalue of ``K_(n)`` when a joint is stretched by
+        several modes (each mode averages the joint over its own amplitude).
+    zeta : float
+        Total modal damping ratio, viscous plus friction (-).
+    viscous_zeta : float
+        Viscous share ``c_i / (2 omega)`` (-).
+    shape : ndarray, shape (n_dof,)
+        Mode shape ``u_i``, ``u_i^T M u_i = 1``, its largest-magnitude entry
+        positive (length per unit modal coordinate).
+    modal_initial_displacement : float
+        ``y_i0 = u_i^T M x0`` (modal coordinate, length * sqrt(mass)).
+    b0_star : dict
+        Joint name -> ``B0* = |phi_ij y_i0| / linear_limit_j`` (-); 0 for a
+        joint the mode does not stretch.
+    participation : dict
+        Joint name -> ``phi_ij = b_j @ u_i`` (1/sqrt(mass)); exactly 0 below
+        round-off.
+    friction_stiffness, friction_damping : float
+        The joints' shares ``kbar_e,i`` (1/time^2) and ``cbar_e,i`` (1/time)
+        of the modal SDF (unit modal mass).
+    iterations : int
+        Passes of the mode iteration (same for every mode).
+    linearized : LinearizedSystem
+        The modal SDF's Amplitude Averaging linearisation (unit mass).
+    stuck : LinearizedSystem
+        The modal SDF with every joint stuck: where the decay goes once the
+        amplitude falls below :attr:`handover_amplitude`.
+    handover_amplitude : float
+        ``min_j linear_limit_j / |phi_ij|`` (modal coordinate), inf if no
+        joint takes part.
+    """
+
+    index: int
+    omega: float
+    zeta: float
+    viscous_zeta: float
+    shape: np.ndarray
+    modal_initial_displacement: float
+    b0_star: dict
+    participation: dict
+    friction_stiffness: float
+    friction_damping: float
+    iterations: int
+    linearized: LinearizedSystem
+    stuck: LinearizedSystem
+    handover_amplitude: float
+
+    @property
+    def label(self) -> str:
+        return f"mode {self.index}"
+
+
+@dataclass(frozen=True)
 class DecayEstimate:
     """Result of an approximate method (:mod:`jointdyn.estimate`).
 
     Attributes
     ----------
     method : str
-        ``"half-cycle"`` or ``"amplitude-averaging"``.
+        ``"half-cycle"``, ``"amplitude-averaging"`` or ``"modal-amplitude-averaging"``.
     labels : tuple of str
         What each row describes: DOF names (single DOF) or mode labels.
     t_end : float
@@ -208,7 +271,7 @@ class DecayEstimate:
         Predicted amplitude envelope (length or modal coordinate).
     linearized : LinearizedSystem or None
         Equivalent constant system (Amplitude Averaging, single DOF).
-    modes : tuple or None
+    modes : tuple of LinearizedMode or None
         Per-mode linearisation (multi-DOF modal methods).
     wall_time_s : float
         Wall-clock time of the estimate (s).

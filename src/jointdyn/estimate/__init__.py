@@ -1,4 +1,4 @@
-"""Approximate methods: Half-Cycle and Amplitude Averaging.
+"""Approximate methods: Half-Cycle, Amplitude Averaging and its modal form.
 
 ``estimate(model, t_end, method)`` returns a :class:`~jointdyn.results.DecayEstimate`
 whose extrema compare one to one with those of
@@ -10,12 +10,25 @@ from __future__ import annotations
 from jointdyn import _validate
 from jointdyn.estimate.averaging import AmplitudeAveraging, linearize
 from jointdyn.estimate.half_cycle import HalfCycle, instantaneous_properties
+from jointdyn.estimate.modal import ModalAmplitudeAveraging
 from jointdyn.results import DecayEstimate
 from jointdyn.structure import Model
 
-METHODS = {"half-cycle": HalfCycle, "amplitude-averaging": AmplitudeAveraging}
+METHODS = {
+    "half-cycle": HalfCycle,
+    "amplitude-averaging": AmplitudeAveraging,
+    "modal-amplitude-averaging": ModalAmplitudeAveraging,
+}
 
-__all__ = ["estimate", "METHODS", "HalfCycle", "AmplitudeAveraging", "linearize", "instantaneous_properties"]
+__all__ = [
+    "estimate",
+    "METHODS",
+    "HalfCycle",
+    "AmplitudeAveraging",
+    "ModalAmplitudeAveraging",
+    "linearize",
+    "instantaneous_properties",
+]
 
 
 def resolve_method(method, registry: dict, what: str):
@@ -38,8 +51,12 @@ def estimate(model: Model, t_end: float, method="amplitude-averaging") -> DecayE
     t_end : float
         End time (time), > 0.
     method : str or method object
-        ``"half-cycle"``, ``"amplitude-averaging"``, or a configured
-        :class:`HalfCycle` / :class:`AmplitudeAveraging`.
+        ``"half-cycle"``, ``"amplitude-averaging"``,
+        ``"modal-amplitude-averaging"``, or a configured :class:`HalfCycle` /
+        :class:`AmplitudeAveraging` / :class:`ModalAmplitudeAveraging`.
+        For a structure with more than one DOF, Amplitude Averaging (by name
+        or object) means the modal method with its default variant, keeping
+        the object's `frequency` and `n_envelope`.
 
     Returns
     -------
@@ -49,4 +66,6 @@ def estimate(model: Model, t_end: float, method="amplitude-averaging") -> DecayE
         raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
     t_end = _validate.positive("t_end", t_end)
     solver = resolve_method(method, METHODS, "estimate")
+    if isinstance(solver, AmplitudeAveraging) and model.structure.n_dof > 1:
+        solver = ModalAmplitudeAveraging(frequency=solver.frequency, n_envelope=solver.n_envelope)
     return solver.estimate(model, t_end)

@@ -181,8 +181,8 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
     if t_handover < t_end:
         if len(times):
             t_last, v_last = times[-1], values[-1]
-        else:
-            t_last, v_last = 0.0, x0
+        else:  # no slipping extremum (overdamped averaged system): restart at the handover itself
+            t_last, v_last = t_handover, x0
         # restart at the last slipping extremum with the amplitude the stuck envelope gives there
         v_start = np.sign(v_last) * b_lin * np.exp(-sigma_stuck * (t_last - t_handover))
         more_t, more_v = _decay.linear_extrema(t_last, v_start, sigma_stuck, omega_d_stuck, t_end)

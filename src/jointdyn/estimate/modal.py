@@ -1,0 +1,616 @@
+"""Modal Amplitude Averaging for multi-DOF structures (paper, MDF section and Appendix).
+
+The structure ``M x'' + C x' + K_o x = -sum_j b_j f_j`` is split into modes of
+a linear(ised) stiffness ``K``. With mass-normalised shapes ``u_i``
+(``u_i^T M u_i = 1``), joint ``j`` takes part in mode ``i`` with
+``phi_ij = b_j @ u_i``; mode ``i`` alone stretches it by ``phi_ij y_i``, so
+the *modal SDF* of mode ``i`` is the single-DOF structure (NOTES.md §2, §4)::
+
+    y_i'' + c_i y_i' + k_i y_i = -sum_j phi_ij f_j(phi_ij y_i)
+    k_i = u_i^T K_o u_i,   c_i = u_i^T C u_i,   y_i(0) = u_i^T M x0
+
+(off-diagonal modal damping neglected, as in the paper). Its linear stiffness
+``k_i`` is that of the structure *without* joints: the joints come back
+through the modal friction elements, so nothing is counted twice. Each modal
+SDF is linearised with :func:`~jointdyn.estimate.averaging.linearize` and
+decays like the single-DOF AA estimate, handing over to the stuck state when
+its amplitude reaches ``min_j linear_limit_j / |phi_ij|``.
+
+Two ways to find the modes (``variant``):
+
+``"appendix"``
+    The Appendix as printed, with the corrections of NOTES.md §2:
+    ``K_(n+1) = K_o + U^-T K_q U^-1``, ``K_q = diag(kbar_e,i)`` the modal
+    friction stiffnesses. For mass-normalised ``U`` this is
+    ``K_o + M U K_q U^T M``, whose eigenvectors are those of ``K_o``
+    (NOTES.md §3): the first pass only shifts the eigenvalues to
+    ``lambda_i + kbar_e,i`` and the second finds nothing left to change.
+``"physical"``
+    The linearised joints go back where they are:
+    ``K_(n+1) = K_o + sum_j kbar_j b_j b_j^T``, with ``kbar_j`` the joint's
+    averaged stiffness (see :func:`joint_stiffness`), iterated to a fixed
+    point of frequencies and mode shapes. Mode shapes then depend on the
+    amplitude.
+
+Both start from the modes of ``K_(0) = K_o`` (Appendix, step 2). A pass
+builds ``K_(n)`` from the modes of ``K_(n-1)`` and is converged when no
+frequency changes by more than ``tolerance`` (relative) and no shape by more
+than ``tolerance`` in the mass norm.
+
+Limitations, stated rather than hidden:
+
+- Each modal friction element acts on its own mode (the paper's assumption);
+  in the ``"physical"`` variant a joint stretched by several modes gets one
+  stiffness in ``K_(n)`` (see :func:`joint_stiffness`) while each mode keeps
+  its own averaged value, so ``omega_i`` and ``sqrt(eigenvalue_i)`` differ
+  slightly.
+- After the handover each mode decays with its stuck modal parameters in the
+  *converged* basis; the stuck structure's own modes are not used.
+- Repeated frequencies make the shapes non-unique and the shape test of the
+  iteration may then fail to settle.
+- An overdamped averaged mode has no slipping extremum;
+  :func:`~jointdyn.estimate.averaging.decay_with_handover` then restarts the
+  stuck decay at the handover time from the handover amplitude.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+from jointdyn import _validate
+from jointdyn.estimate import _decay, _single_dof
+from jointdyn.estimate.averaging import FREQUENCIES, decay_with_handover, linearize
+from jointdyn.results import DecayEstimate, Extrema, LinearizedMode, LinearizedSystem
+from jointdyn.structure import Model, Structure
+
+VARIANTS = ("appendix", "physical")
+
+# |phi_ij| below this fraction of |b_j| |u_i| counts as no participation (round-off of a zero)
+_PARTICIPATION_CUTOFF = 1e-12
+
+
+class ModalIterationError(RuntimeError):
+    """The modal fixed-point iteration did not converge.
+
+    Attributes
+    ----------
+    iterations : int
+        Passes made.
+    change : float
+        Change of frequencies and mode shapes in the last pass (-).
+    """
+
+    def __init__(self, message: str, iterations: int, change: float):
+        super().__init__(message)
+        self.iterations = iterations
+        self.change = change
+
+
+def _fix_signs(shapes: np.ndarray) -> np.ndarray:
+    """Flip each column so its largest-magnitude entry is positive.
+
+    Among entries equal in magnitude up to round-off (e.g. ``[1, -1]/sqrt 2``)
+    the first one decides, so the choice does not flicker between passes.
+    """
+    shapes = np.array(shapes, dtype=float)
+    for column in shapes.T:
+        magnitude = np.abs(column)
+        lead = int(np.argmax(magnitude >= (1.0 - 1e-8) * magnitude.max()))
+        if column[lead] < 0.0:
+            column *= -1.0
+    return shapes
+
+
+def eigenmodes(stiffness: np.ndarray, mass: np.ndarray, n_modes: int | None = None):
+    """Lowest eigenpairs of ``K u = lambda M u``, mass-normalised and sign-fixed.
+
+    Parameters
+    ----------
+    stiffness, mass : ndarray, shape (n_dof, n_dof)
+        Symmetric stiffness (force/length) and positive definite mass (mass).
+    n_modes : int or None
+        How many of the lowest modes; None for all.
+
+    Returns
+    -------
+    eigenvalues : ndarray, shape (n_modes,)
+        ``omega^2`` (1/time^2), increasing.
+    shapes : ndarray, shape (n_dof, n_modes)
+        ``U`` with ``U^T M U = I``, each column's largest entry positive.
+    """
+    n = mass.shape[0]
+    count = n if n_modes is None else n_modes
+    stiffness = 0.5 * (stiffness + stiffness.T)
+    eigenvalues, shapes = linalg.eigh(stiffness, mass, subset_by_index=[0, count - 1])
+    return eigenvalues, _fix_signs(shapes)
+
+
+def participation(structure: Structure, shapes: np.ndarray) -> np.ndarray:
+    """``phi_ij = b_j @ u_i``, shape (n_joints, n_modes); round-off zeros set to 0."""
+    b = structure.connections
+    phi = b @ shapes
+    scale = np.linalg.norm(b, axis=1)[:, None] * np.linalg.norm(shapes, axis=0)[None, :]
+    phi[np.abs(phi) <= _PARTICIPATION_CUTOFF * scale] = 0.0
+    return phi
+
+
+def modal_structure(structure: Structure, shape: np.ndarray, name: str = "") -> Structure:
+    """The modal SDF of mode `shape` (unit modal mass).
+
+    ``k_i = u^T K_o u`` (joints excluded), ``c_i = u^T C u``, and every joint
+    with ``phi_ij != 0`` connected with factor ``phi_ij``.
+
+    Parameters
+    ----------
+    structure : Structure
+    shape : ndarray, shape (n_dof,)
+        Mass-normalised mode shape.
+    name : str
+    """
+    shape = np.asarray(shape, dtype=float)
+    phi = participation(structure, shape[:, None])[:, 0]
+    keep = [j for j in range(structure.n_joints) if phi[j] != 0.0]
+    return Structure(
+        mass=[[1.0]],
+        stiffness=[[max(float(shape @ structure.stiffness @ shape), 0.0)]],
+        damping=[[max(float(shape @ structure.damping @ shape), 0.0)]],
+        joints=tuple(structure.joints[j] for j in keep),
+        connections=phi[keep].reshape(len(keep), 1),
+        dof_names=("y",),
+        name=name,
+    )
+
+
+def _unit_structures(structure: Structure) -> list[Structure]:
+    """One single-DOF structure per joint with connection factor 1 (stretch = coordinate)."""
+    return [
+        Structure(mass=[[1.0]], stiffness=[[0.0]], damping=[[0.0]], joints=(joint,), connections=[[1.0]])
+        for joint in structure.joints
+    ]
+
+
+def _modal_joint_stiffness(structure: Structure, phi: np.ndarray, y0: np.ndarray, units=None) -> np.ndarray:
+    """``kbar_j^(i)``: joint ``j``'s averaged stiffness as mode ``i``'s modal SDF sees it.
+
+    The modal SDF of mode ``i`` averages over modal amplitudes
+    ``[y_lin,i, |y_i0|]``, ``y_lin,i = min_j linear_limit_j / |phi_ij|``, so
+    joint ``j`` is averaged over stretches ``|phi_ij| [y_lin,i, |y_i0|]``
+    (exactly as :func:`~jointdyn.estimate.averaging.linearize` does it). The
+    mode's friction stiffness is then ``sum_j phi_ij^2 kbar_j^(i)``.
+
+    Returns
+    -------
+    ndarray, shape (n_joints, n_modes)
+        Force/length; the stuck stiffness where ``phi_ij = 0``.
+    """
+    units = _unit_structures(structure) if units is None else units
+    n_joints, n_modes = phi.shape
+    table = np.array([[joint.stuck_stiffness] * n_modes for joint in structure.joints], dtype=float).reshape(n_joints, n_modes)
+    for i in range(n_modes):
+        active = np.flatnonzero(phi[:, i])
+        if active.size == 0:
+            continue
+        factors = np.abs(phi[active, i])
+        lower = min(structure.joints[j].linear_limit / f for j, f in zip(active, factors))
+        amplitude = abs(float(y0[i]))
+        for j, f in zip(active, factors):
+            if amplitude <= lower:
+                table[j, i] = _single_dof.joint_terms(units[j], f * amplitude)[0]
+            else:
+                table[j, i] = _single_dof.mean_joint_terms(units[j], f * lower, f * amplitude)[0]
+    return table
+
+
+def joint_stiffness(structure: Structure, shapes: np.ndarray, initial_displacement, units=None) -> np.ndarray:
+    """Averaged stiffness of each joint for the ``"physical"`` variant (force/length).
+
+    Parameters
+    ----------
+    structure : Structure
+    shapes : ndarray, shape (n_dof, n_modes)
+        Mass-normalised mode shapes.
+    initial_displacement : array_like, shape (n_dof,)
+        ``x0`` (length).
+
+    Returns
+    -------
+    ndarray, shape (n_joints,)
+        ``kbar_j``.
+
+    Notes
+    -----
+    Mode ``i`` stretches joint ``j`` with amplitude ``A_ij = |phi_ij y_i0|``
+    and, in its modal SDF, averages it to ``kbar_j^(i)``
+    (:func:`_modal_joint_stiffness`). The joint gets the mean weighted by the
+    squared stretch amplitudes::
+
+        kbar_j = sum_i A_ij^2 kbar_j^(i) / sum_i A_ij^2
+
+    Why: (1) when one mode carries the joint's stretch, ``kbar_j`` is exactly
+    the stiffness that mode's friction element adds, so the mode's
+    linearised frequency equals ``sqrt`` of the eigenvalue of
+    ``K_o + sum_j kbar_j b_j b_j^T`` and an SDF structure reduces to the
+    single-DOF AA; (2) the modes have different frequencies, so the
+    time-averaged squared stretch is ``sum_i A_ij^2 / 2`` (cross terms
+    average out), and the weights make the joint's mean strain energy
+    ``kbar_j <e_j^2> / 2`` the sum of what the modes store in it. The
+    alternative ``A_j = sum_i A_ij`` (the peak stretch if all modes add in
+    phase) would average the joint over an amplitude no single mode
+    produces, against the paper's assumption that each modal friction
+    element acts on its own. A joint no mode stretches is stuck.
+    """
+    x0 = np.asarray(initial_displacement, dtype=float)
+    phi = participation(structure, shapes)
+    y0 = shapes.T @ structure.mass @ x0
+    table = _modal_joint_stiffness(structure, phi, y0, units)
+    weights = (phi * y0[None, :]) ** 2
+    total = weights.sum(axis=1)
+    stuck = np.array([joint.stuck_stiffness for joint in structure.joints], dtype=float)
+    combined = np.divide((weights * table).sum(axis=1), total, out=stuck.copy(), where=total > 0.0)
+    return combined
+
+
+def _change(old_values, old_shapes, new_values, new_shapes, mass) -> float:
+    """Largest relative change of a frequency or mass-norm change of a shape."""
+    old_omega = np.sqrt(np.maximum(old_values, 0.0))
+    new_omega = np.sqrt(np.maximum(new_values, 0.0))
+    scale = np.maximum(np.maximum(old_omega, new_omega), np.finfo(float).tiny)
+    frequency = np.max(np.abs(new_omega - old_omega) / scale)
+    delta = new_shapes - old_shapes
+    shape = np.sqrt(np.max(np.einsum("ij,ik,kj->j", delta, mass, delta)))
+    return float(max(frequency, shape))
+
+
+def _history(a, v, omega_n, zeta, t):
+    """Displacement and velocity of ``y'' + 2 zeta omega_n y' + omega_n^2 y = 0``, ``y(0)=a, y'(0)=v``."""
+    sigma = zeta * omega_n
+    if zeta < 1.0:
+        wd = omega_n * np.sqrt(1.0 - zeta**2)
+        b = (v + sigma * a) / wd
+        decay = np.exp(-sigma * t)
+        cos, sin = np.cos(wd * t), np.sin(wd * t)
+        y = decay * (a * cos + b * sin)
+        dy = decay * ((b * wd - sigma * a) * cos - (a * wd + sigma * b) * sin)
+    elif zeta == 1.0:
+        decay = np.exp(-omega_n * t)
+        b = v + omega_n * a
+        y = decay * (a + b * t)
+        dy = decay * (b - omega_n * (a + b * t))
+    else:
+        root = omega_n * np.sqrt(zeta**2 - 1.0)
+        r1, r2 = -sigma + root, -sigma - root
+        c1 = (v - r2 * a) / (r1 - r2)
+        c2 = a - c1
+        y = c1 * np.exp(r1 * t) + c2 * np.exp(r2 * t)
+        dy = c1 * r1 * np.exp(r1 * t) + c2 * r2 * np.exp(r2 * t)
+    return y, dy
+
+
+def _rates(system: LinearizedSystem) -> tuple[float, float]:
+    """``(sigma, omega_d)`` of a linearised unit-mass system."""
+    return system.zeta * system.omega, _decay.damped_frequency(system.omega, system.zeta)
+
+
+def _handover_time(amplitude: float, b_lin: float, sigma: float) -> float:
+    # same rule as decay_with_handover
+    if amplitude > b_lin and sigma > 0.0:
+        return float(np.log(amplitude / b_lin) / sigma)
+    return 0.0 if amplitude <= b_lin else np.inf
+
+
+def _mode_envelope(mode: LinearizedMode, times: np.ndarray) -> np.ndarray:
+    amplitude = abs(mode.modal_initial_displacement)
+    b_lin = min(mode.handover_amplitude, amplitude)
+    sigma, _ = _rates(mode.linearized)
+    sigma_stuck, _ = _rates(mode.stuck)
+    t_handover = _handover_time(amplitude, b_lin, sigma)
+    envelope = np.empty_like(times)
+    slipping = times <= t_handover
+    envelope[slipping] = amplitude * np.exp(-sigma * times[slipping])
+    envelope[~slipping] = b_lin * np.exp(-sigma_stuck * (times[~slipping] - t_handover))
+    return envelope
+
+
+def _mode_history(mode: LinearizedMode, times: np.ndarray) -> np.ndarray:
+    """Modal coordinate ``y_i(t)`` that passes through the predicted extrema.
+
+    Same convention as :func:`~jointdyn.estimate.averaging.decay_with_handover`:
+    the averaged system runs from ``y_i0`` (at rest) up to its last extremum
+    ``t_last`` before the handover time ``t_h`` (envelope = handover
+    amplitude ``b_lin``); from ``t_last`` the stuck system runs, released at
+    rest from ``sign * b_lin * exp(-sigma_stuck (t_last - t_h))``, the value
+    the stuck envelope extrapolates to there. The curve therefore jumps
+    slightly at ``t_last``. Without any slipping extremum (overdamped
+    averaged system) the stuck system takes over at ``t_h`` with continuous
+    displacement and velocity (:func:`decay_with_handover` restarts at
+    ``t = 0`` in that case; see the module docstring).
+    """
+    y0 = mode.modal_initial_displacement
+    lin, stuck = mode.linearized, mode.stuck
+    amplitude = abs(y0)
+    b_lin = min(mode.handover_amplitude, amplitude)
+    sigma, omega_d = _rates(lin)
+    sigma_stuck, _ = _rates(stuck)
+    t_handover = _handover_time(amplitude, b_lin, sigma)
+    if not np.isfinite(t_handover):
+        return _history(y0, 0.0, lin.omega, lin.zeta, times)[0]
+    extremum_times, extremum_values = _decay.linear_extrema(0.0, y0, sigma, omega_d, t_handover)
+    if len(extremum_times):
+        t_last = float(extremum_times[-1])
+        start = np.sign(extremum_values[-1]) * b_lin * np.exp(-sigma_stuck * (t_last - t_handover))
+        velocity = 0.0
+    else:
+        t_last = t_handover
+        start, velocity = (float(value) for value in _history(y0, 0.0, lin.omega, lin.zeta, np.array(t_handover)))
+    history = np.empty_like(times)
+    slipping = times <= t_last
+    history[slipping] = _history(y0, 0.0, lin.omega, lin.zeta, times[slipping])[0]
+    history[~slipping] = _history(start, velocity, stuck.omega, stuck.zeta, times[~slipping] - t_last)[0]
+    return history
+
+
+def _check_times(times) -> np.ndarray:
+    times = np.asarray(times, dtype=float)
+    if times.ndim != 1 or not np.all(np.isfinite(times)) or np.any(times < 0.0):
+        raise ValueError("`times` must be a 1-D array of finite, non-negative times")
+    return times
+
+
+def _check_modal(estimate: DecayEstimate) -> tuple:
+    if not isinstance(estimate, DecayEstimate):
+        raise TypeError(f"`estimate` must be a DecayEstimate, got {type(estimate).__name__}")
+    if not estimate.modes or not all(isinstance(mode, LinearizedMode) for mode in estimate.modes):
+        raise ValueError("`estimate` must come from the modal method (its `modes` hold LinearizedMode)")
+    return estimate.modes
+
+
+def modal_response(estimate: DecayEstimate, times) -> np.ndarray:
+    """Predicted modal coordinates ``y_i(t)``.
+
+    Each mode is a linear damped oscillator released from ``y_i0`` at rest
+    with its averaged parameters (``omega``, ``zeta``) until the joints stick,
+    then with its stuck parameters (``stuck.omega``, ``stuck.zeta``). The
+    switch follows the convention of the predicted extrema, so the history
+    passes through every one of them (it restarts at the last slipping
+    extremum, with a small jump there).
+
+    Parameters
+    ----------
+    estimate : DecayEstimate
+        From :class:`ModalAmplitudeAveraging`.
+    times : array_like, shape (n_times,)
+        Times (time), >= 0.
+
+    Returns
+    -------
+    ndarray, shape (n_modes, n_times)
+        Modal coordinates (length * sqrt(mass)).
+    """
+    modes = _check_modal(estimate)
+    times = _check_times(times)
+    return np.array([_mode_history(mode, times) for mode in modes]).reshape(len(modes), times.size)
+
+
+def reconstruct(estimate: DecayEstimate, times) -> np.ndarray:
+    """Predicted physical displacements ``x(t) = sum_i u_i y_i(t)`` (paper, Eq. A3).
+
+    Parameters
+    ----------
+    estimate : DecayEstimate
+        From :class:`ModalAmplitudeAveraging`.
+    times : array_like, shape (n_times,)
+        Times (time), >= 0.
+
+    Returns
+    -------
+    ndarray, shape (n_dof, n_times)
+        Displacements (length). With all modes kept, ``x(0) = x0``.
+    """
+    modes = _check_modal(estimate)
+    shapes = np.column_stack([mode.shape for mode in modes])
+    return shapes @ modal_response(estimate, times)
+
+
+@dataclass(frozen=True)
+class ModalAmplitudeAveraging:
+    """Modal Amplitude Averaging options.
+
+    Parameters
+    ----------
+    variant : {"appendix", "physical"}
+        How the modes are found (see the module docstring).
+    tolerance : float
+        Convergence: largest relative change of a frequency and largest
+        mass-norm change of a (mass-normalised, sign-fixed) shape in one
+        pass (-), > 0.
+    max_iterations : int
+        Passes allowed, >= 1; more raises :class:`ModalIterationError`.
+    frequency : {"averaged", "instantaneous"}
+        Passed to :func:`~jointdyn.estimate.averaging.linearize` for each mode.
+    n_modes : int or None
+        Keep the lowest `n_modes` modes (the iteration then uses only them);
+        None keeps all.
+    n_envelope : int
+        Points of the returned envelope, >= 2.
+    """
+
+    variant: str = "appendix"
+    tolerance: float = 1e-10
+    max_iterations: int = 50
+    frequency: str = "averaged"
+    n_modes: int | None = None
+    n_envelope: int = 400
+    name = "modal-amplitude-averaging"
+
+    def __post_init__(self):
+        if self.variant not in VARIANTS:
+            raise ValueError(f"`variant` must be one of {VARIANTS}, got {self.variant!r}")
+        object.__setattr__(self, "tolerance", _validate.positive("tolerance", self.tolerance))
+        for label, value, least in (("max_iterations", self.max_iterations, 1), ("n_envelope", self.n_envelope, 2)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise ValueError(f"`{label}` must be an integer >= {least}, got {value!r}")
+        if self.frequency not in FREQUENCIES:
+            raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {self.frequency!r}")
+        if self.n_modes is not None and (
+            isinstance(self.n_modes, bool) or not isinstance(self.n_modes, (int, np.integer)) or self.n_modes < 1
+        ):
+            raise ValueError(f"`n_modes` must be None or an integer >= 1, got {self.n_modes!r}")
+
+    def _mode_count(self, structure: Structure) -> int:
+        if self.n_modes is not None and self.n_modes > structure.n_dof:
+            raise ValueError(f"`n_modes` must be at most n_dof = {structure.n_dof}, got {self.n_modes}")
+        return structure.n_dof if self.n_modes is None else int(self.n_modes)
+
+    def mode_shapes(self, structure: Structure, initial_displacement) -> tuple[np.ndarray, np.ndarray, int]:
+        """Iterate the modes to convergence.
+
+        Parameters
+        ----------
+        structure : Structure
+        initial_displacement : array_like, shape (n_dof,)
+            ``x0`` (length).
+
+        Returns
+        -------
+        eigenvalues : ndarray, shape (n_modes,)
+            Eigenvalues of the converged ``K_(n)`` (1/time^2).
+        shapes : ndarray, shape (n_dof, n_modes)
+            Converged mass-normalised shapes.
+        iterations : int
+            Passes made; pass ``n`` builds ``K_(n)`` from the modes of
+            ``K_(n-1)`` (``K_(0) = K_o``) and compares the modes of the two.
+
+        Raises
+        ------
+        ModalIterationError
+            After `max_iterations` passes without convergence.
+        """
+        count = self._mode_count(structure)
+        x0 = np.asarray(initial_displacement, dtype=float)
+        mass, k_o, b = structure.mass, structure.stiffness, structure.connections
+        units = _unit_structures(structure)
+        eigenvalues, shapes = eigenmodes(k_o, mass, count)
+        change = np.inf
+        for iteration in range(1, self.max_iterations + 1):
+            if self.variant == "appendix":
+                phi = participation(structure, shapes)
+                y0 = shapes.T @ mass @ x0
+                k_q = np.sum(phi**2 * _modal_joint_stiffness(structure, phi, y0, units), axis=0)
+                mass_shapes = mass @ shapes  # U^-T = M U for U^T M U = I
+                stiffness = k_o + (mass_shapes * k_q) @ mass_shapes.T
+            else:
+                k_joint = joint_stiffness(structure, shapes, x0, units)
+                stiffness = k_o + (b.T * k_joint) @ b
+            new_eigenvalues, new_shapes = eigenmodes(stiffness, mass, count)
+            change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass)
+            eigenvalues, shapes = new_eigenvalues, new_shapes
+            if change <= self.tolerance:
+                return eigenvalues, shapes, iteration
+        raise ModalIterationError(
+            f"modal amplitude averaging ({self.variant!r}) did not converge in {self.max_iterations} "
+            f"iteration(s): last change {change:.3e} > tolerance {self.tolerance:.3e}",
+            iterations=self.max_iterations,
+            change=change,
+        )
+
+    def linearize(self, structure: Structure, initial_displacement) -> tuple[LinearizedMode, ...]:
+        """Converged linearised modes, lowest frequency first.
+
+        Parameters
+        ----------
+        structure : Structure
+        initial_displacement : array_like, shape (n_dof,)
+            ``x0`` (length), reached by a quasi-static push, released at rest.
+
+        Returns
+        -------
+        tuple of LinearizedMode
+        """
+        if not isinstance(structure, Structure):
+            raise TypeError(f"`structure` must be a Structure, got {type(structure).__name__}")
+        x0 = np.asarray(initial_displacement, dtype=float).reshape(-1)
+        if x0.shape != (structure.n_dof,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f"`initial_displacement` must be {structure.n_dof} finite numbers")
+        stuck_lowest = linalg.eigh(structure.stuck_stiffness(), structure.mass, eigvals_only=True, subset_by_index=[0, 0])[0]
+        if stuck_lowest <= 1e-12 * max(float(np.max(np.abs(structure.stuck_stiffness()))), np.finfo(float).tiny):
+            raise ValueError("`structure` with its joints stuck must have no rigid-body mode (stuck stiffness singular)")
+        _, shapes, iterations = self.mode_shapes(structure, x0)
+        y0 = shapes.T @ structure.mass @ x0
+        phi = participation(structure, shapes)
+        modes = []
+        for i in range(shapes.shape[1]):
+            sdf = modal_structure(structure, shapes[:, i])
+            linear = linearize(sdf, abs(float(y0[i])), frequency=self.frequency)
+            stuck = linearize(sdf, 0.0)
+            modes.append((i, sdf, linear, stuck))
+        modes.sort(key=lambda item: item[2].omega)
+        result = []
+        for number, (i, sdf, linear, stuck) in enumerate(modes, start=1):
+            b0 = {joint.name: float(abs(phi[j, i] * y0[i]) / joint.linear_limit) for j, joint in enumerate(structure.joints)}
+            result.append(
+                LinearizedMode(
+                    index=number,
+                    omega=linear.omega,
+                    zeta=linear.zeta,
+                    viscous_zeta=float(sdf.damping[0, 0] / (2.0 * np.sqrt(linear.stiffness))),
+                    shape=_readonly(shapes[:, i]),
+                    modal_initial_displacement=float(y0[i]),
+                    b0_star=b0,
+                    participation={joint.name: float(phi[j, i]) for j, joint in enumerate(structure.joints)},
+                    friction_stiffness=linear.friction_stiffness,
+                    friction_damping=linear.friction_damping,
+                    iterations=iterations,
+                    linearized=linear,
+                    stuck=stuck,
+                    handover_amplitude=_single_dof.linear_limit(sdf),
+                )
+            )
+        return tuple(result)
+
+    def estimate(self, model: Model, t_end: float) -> DecayEstimate:
+        """Predicted modal extrema and envelopes up to `t_end` (time).
+
+        Row ``i`` of the result describes modal coordinate ``y_i`` of
+        ``modes[i]``: its extrema, from the linearised decay handed over to
+        the stuck state at ``handover_amplitude`` (paper, Appendix, last
+        paragraph), and its envelope on a grid shared by all modes.
+        """
+        if not isinstance(model, Model):
+            raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
+        t_end = _validate.positive("t_end", t_end)
+        start = time.perf_counter()
+        modes = self.linearize(model.structure, model.initial_displacement)
+        extrema = []
+        handovers = []
+        for mode in modes:
+            y0 = mode.modal_initial_displacement
+            b_lin = min(mode.handover_amplitude, abs(y0))
+            sigma, omega_d = _rates(mode.linearized)
+            sigma_stuck, omega_d_stuck = _rates(mode.stuck)
+            times, values, _, _ = decay_with_handover(
+                y0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t_end, self.n_envelope
+            )
+            extrema.append(Extrema(times, values))
+            handovers.append(min(_handover_time(abs(y0), b_lin, sigma), t_end))
+        envelope_time = np.unique(np.concatenate([np.linspace(0.0, t_end, self.n_envelope), handovers]))
+        envelope = np.array([_mode_envelope(mode, envelope_time) for mode in modes]).reshape(len(modes), -1)
+        return DecayEstimate(
+            method=self.name,
+            labels=tuple(mode.label for mode in modes),
+            t_end=float(t_end),
+            extrema=tuple(extrema),
+            envelope_time=envelope_time,
+            envelope=envelope,
+            modes=modes,
+            wall_time_s=time.perf_counter() - start,
+        )
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
