@@ -104,3 +104,25 @@ def test_bad_criterion_and_range():
         optimize.optimize_joint(model, "J1", "range", amplitude_range=(3.0, 1.0))
     with pytest.raises(ValueError, match="unknown joint"):
         optimize.optimize_joint(model, "J9", "average-damping")
+
+
+def test_measured_joint_gives_the_jenkins_answers():
+    from jointdyn.estimate import estimate
+    from jointdyn.joints import measured
+
+    jenkins_model = examples.single_dof(0.5, b0=5.0)
+    joint = jenkins_model.structure.joints[0]
+    loops = measured.jenkins_loops(joint, np.linspace(0.5, 40.0, 80), 801)
+    measured_joint = measured.MeasuredJoint.from_loops("J1", loops)
+    measured_model = Model(jenkins_model.structure.with_joint("J1", measured_joint), [5.0])
+    for method in ("half-cycle", "amplitude-averaging"):
+        a = estimate(jenkins_model, 60.0, method=method).extrema[0]
+        b = estimate(measured_model, 60.0, method=method).extrema[0]
+        np.testing.assert_allclose(b.values, a.values, atol=2e-3 * 5.0)
+        # k = F_c/B interpolates with ~1e-3 error just above the slip onset (order 1.5 there)
+        np.testing.assert_allclose(b.times, a.times, rtol=3e-3)
+    exact = optimize.optimize_joint(jenkins_model, "J1", "average-damping")
+    approx = optimize.optimize_joint(measured_model, "J1", "average-damping")
+    # slip force scale of the measured joint is its peak loop force; compare through B0*
+    assert approx.b0_star == pytest.approx(exact.b0_star, rel=5e-3)
+    assert approx.objective == pytest.approx(exact.objective, rel=2e-3)

@@ -105,7 +105,24 @@ def swing_errors(reference: Extrema, other: Extrema, initial: float, period: flo
     return n, float(amplitude.max()), float(np.sqrt(np.mean(amplitude**2))), float(timing.max())
 
 
-def compare(model: Model, t_end: float, methods=DEFAULT_METHODS) -> Comparison:
+def default_methods(model: Model) -> tuple:
+    """Exact, RK4, Half-Cycle and AA for a single DOF; exact, RK4 and both modal AA variants otherwise."""
+    if model.structure.n_dof == 1:
+        return DEFAULT_METHODS
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging
+
+    return ("exact", "rk4", ModalAmplitudeAveraging(variant="appendix"), ModalAmplitudeAveraging(variant="physical"))
+
+
+def method_key(method) -> str:
+    """Display name of a method: its registry name, plus the modal variant."""
+    if isinstance(method, str):
+        return method
+    variant = getattr(method, "variant", None)
+    return f"{method.name} ({variant})" if variant else method.name
+
+
+def compare(model: Model, t_end: float, methods=None) -> Comparison:
     """Run `methods` on `model` up to `t_end` and measure each against the exact response.
 
     Parameters
@@ -113,54 +130,63 @@ def compare(model: Model, t_end: float, methods=DEFAULT_METHODS) -> Comparison:
     model : Model
     t_end : float
         End time (time), > 0.
-    methods : sequence
+    methods : sequence or None
         Names or configured method objects of :mod:`jointdyn.simulate` and
-        :mod:`jointdyn.estimate`. ``"exact"`` is always run as the reference.
+        :mod:`jointdyn.estimate`; default :func:`default_methods`.
+        ``"exact"`` is always run as the reference.
 
     Returns
     -------
     Comparison
+        Time integrators are compared per DOF; modal estimates per mode, on
+        the exact response projected on that estimate's own modes.
     """
-    structure = model.structure
-    omega_stuck = float(np.sqrt(np.linalg.eigvalsh(np.linalg.solve(structure.mass, structure.stuck_stiffness()))[0]))
-    period = 2.0 * np.pi / omega_stuck
-    results = {}
-    for method in methods:
-        name, result = _run(model, t_end, method)
-        results[name] = result
-    if "exact" not in results:
-        results = {"exact": simulate(model, t_end, method="exact"), **results}
-    reference = results["exact"]
-    rows = []
-    for key, result in results.items():
-        labels, pairs = _pairs(model, reference, result)
-        for label, (ref_extrema, other_extrema, initial) in zip(labels, pairs):
-            n, amp, rms, terr = swing_errors(ref_extrema, other_extrema, initial, period)
-            rows.append(MethodError(key, label, n, amp, rms, terr, result.wall_time_s,
-                                    reference.wall_time_s / max(result.wall_time_s, 1e-12)))
-    return Comparison(model=model, t_end=float(t_end), rows=tuple(rows), results=results)
-
-
-def _run(model: Model, t_end: float, method):
-    """``(name, result)`` of one method, from the simulate or estimate registry."""
     from jointdyn import estimate as estimate_module
     from jointdyn import simulate as simulate_module
 
-    name = method if isinstance(method, str) else getattr(method, "name", None)
-    if name in simulate_module.METHODS:
-        return name, simulate(model, t_end, method=method)
-    if name in estimate_module.METHODS:
-        return name, estimate(model, t_end, method=method)
-    known = sorted(simulate_module.METHODS) + sorted(estimate_module.METHODS)
-    raise ValueError(f"`methods` entries must be one of {known} or their method objects, got {method!r}")
-
-
-def _pairs(model: Model, reference, result):
-    """Extrema pairs to compare: per DOF for a single DOF, per mode otherwise."""
+    methods = default_methods(model) if methods is None else tuple(methods)
     structure = model.structure
-    modes = getattr(result, "modes", None)
-    if structure.n_dof == 1 or not modes:
-        labels = structure.dof_names
-        initial = model.initial_displacement
-        return labels, [(ref, other, float(x0)) for ref, other, x0 in zip(reference.extrema, result.extrema, initial)]
-    raise NotImplementedError("multi-DOF comparison is done on modal coordinates by compare_modal")
+    omega_stuck = float(np.sqrt(np.linalg.eigvalsh(np.linalg.solve(structure.mass, structure.stuck_stiffness())).real.min()))
+    period = 2.0 * np.pi / omega_stuck
+    estimates, integrators = {}, []
+    for method in methods:
+        name = method if isinstance(method, str) else getattr(method, "name", None)
+        if name in simulate_module.METHODS:
+            integrators.append(method)
+        elif name in estimate_module.METHODS:
+            estimates[method_key(method)] = estimate(model, t_end, method=method)
+        else:
+            known = sorted(simulate_module.METHODS) + sorted(estimate_module.METHODS)
+            raise ValueError(f"`methods` entries must be one of {known} or their method objects, got {method!r}")
+    bases = [result.modes for result in estimates.values() if result.modes]
+    shapes = np.column_stack([mode.shape for modes in bases for mode in modes]) if bases else None
+    results = {}
+    if "exact" not in [method_key(m) for m in integrators]:
+        integrators.insert(0, "exact")
+    for method in integrators:
+        results[method_key(method)] = simulate(model, t_end, method=method, modes=shapes)
+    reference = results["exact"]
+    rows = []
+    for key, result in results.items():
+        for label, ref, other, x0 in zip(structure.dof_names, reference.extrema, result.extrema,
+                                         model.initial_displacement):
+            rows.append(_row(key, label, ref, other, float(x0), period, result.wall_time_s, reference.wall_time_s))
+    offset = 0
+    for key, result in estimates.items():
+        if result.modes:
+            for mode, other in zip(result.modes, result.extrema):
+                ref = reference.modal_extrema[offset]
+                offset += 1
+                rows.append(_row(key, mode.label, ref, other, float(mode.modal_initial_displacement),
+                                 2.0 * np.pi / mode.stuck.omega, result.wall_time_s, reference.wall_time_s))
+        else:
+            for label, ref, other, x0 in zip(structure.dof_names, reference.extrema, result.extrema,
+                                             model.initial_displacement):
+                rows.append(_row(key, label, ref, other, float(x0), period, result.wall_time_s, reference.wall_time_s))
+    results.update(estimates)
+    return Comparison(model=model, t_end=float(t_end), rows=tuple(rows), results=results)
+
+
+def _row(key, label, ref, other, initial, period, wall_time, reference_time) -> MethodError:
+    n, amp, rms, terr = swing_errors(ref, other, initial, period)
+    return MethodError(key, label, n, amp, rms, terr, wall_time, reference_time / max(wall_time, 1e-12))

@@ -31,6 +31,7 @@ from scipy import optimize as scipy_optimize
 from jointdyn import _validate, decay
 from jointdyn.estimate import _single_dof
 from jointdyn.estimate.averaging import linearize
+from jointdyn.estimate.modal import ModalAmplitudeAveraging, modal_structure
 from jointdyn.structure import Model, Structure
 
 CRITERIA = ("average-damping", "average-damping-ratio", "first-swing", "range")
@@ -125,18 +126,27 @@ def objective(structure: Structure, amplitude: float, criterion: str, amplitude_
 
 
 def _slip_bounds(structure: Structure, index: int, amplitude: float) -> tuple[float, float]:
-    """Default search range of the slip force: ``B0*`` of the joint in ``[1, 1000]``,
-    limited to the joint's valid (e.g. measured) amplitude range."""
+    """Default search range of the slip force of joint `index`.
+
+    A Jenkins joint: ``B0*`` from 1 to 1000. A joint known over a measured
+    amplitude range ``(lo, hi)`` scales that range with its slip force
+    (Coulomb similarity), so the slip force is kept where the release
+    stretch stays measured and above the joint's linear limit (or ``lo``).
+    """
     joint = structure.joints[index]
-    beta = abs(structure.connections[index, 0])
-    stretch = beta * amplitude
-    scale = joint.slip_force / joint.linear_limit  # slip force per unit linear limit
-    low, high = scale * stretch / 1000.0, scale * stretch
-    top = getattr(joint, "max_amplitude", None)
-    if top is not None:
-        # amplitudes scale with the slip force (Coulomb similarity): keep B0 measured
-        low = max(low, joint.slip_force * stretch / top)
-    return low, high
+    stretch = abs(structure.connections[index, 0]) * amplitude
+    measured = getattr(joint, "amplitude_range", None)
+    if measured is None:
+        scale = joint.slip_force / joint.linear_limit  # slip force per unit linear limit
+        return scale * stretch / 1000.0, scale * stretch
+    lo, hi = measured
+    floor = joint.linear_limit if joint.linear_limit > 0 else lo
+    return joint.slip_force * stretch / hi, joint.slip_force * stretch / floor
+
+
+def _b0_star(stretch: float, joint) -> float:
+    """``stretch / linear_limit``; inf for a joint that dissipates at any amplitude."""
+    return float(stretch / joint.linear_limit) if joint.linear_limit > 0 else float("inf")
 
 
 def optimize_joint(model: Model, joint: str, criterion: str = "average-damping", amplitude_range=None,
@@ -199,7 +209,7 @@ def optimize_joint(model: Model, joint: str, criterion: str = "average-damping",
         joint=joint,
         slip_force=slip_force,
         normal_load=normal_load,
-        b0_star=float(abs(structure.connections[index, 0]) * amplitude / tuned.linear_limit),
+        b0_star=_b0_star(abs(structure.connections[index, 0]) * amplitude, tuned),
         objective=float(value(log_slip)),
         amplitude_range=tuple(_check_criterion(criterion, amplitude_range) or
                               (_single_dof.linear_limit(tuned_structure), amplitude)),
@@ -274,6 +284,9 @@ def measured_objective(model: Model, response, criterion: str, amplitude_range=N
         omega = np.pi / extrema.times[0]
     else:
         upper, lower = span[::-1] if criterion == "range" else (abs(x0), _single_dof.linear_limit(structure))
+        if lower <= 0.0:
+            raise ValueError(f"criterion {criterion!r} needs joints with a linear limit > 0 to measure the decay "
+                             "down to it; use criterion 'range' with A_low > 0")
         sigma, omega = decay.decay_rate(extrema, x0, min(upper, abs(x0)), lower)
     if criterion == "average-damping-ratio":
         return float(sigma / omega)
@@ -329,7 +342,7 @@ def verify(model: Model, joint: str, criterion: str, slip_forces, t_end: float, 
         predicted.append(objective(trial.structure, amplitude, criterion, amplitude_range))
         response = simulate(trial, t_end)
         measured.append(measured_objective(trial, response, criterion, amplitude_range))
-        b0.append(abs(structure.connections[index, 0]) * amplitude / trial.structure.joints[index].linear_limit)
+        b0.append(_b0_star(abs(structure.connections[index, 0]) * amplitude, trial.structure.joints[index]))
         if progress is not None:
             progress()
     predicted, measured = np.array(predicted), np.array(measured)
@@ -400,3 +413,381 @@ def rank_joints(model: Model, joint: str, candidates, amplitude_range=None) -> J
         zeta=np.array([row[1] for row in rows]),
         amplitude_range=span,
     )
+
+
+# ---------------------------------------------------------------------------
+# Modal optimisation of multi-DOF structures (paper, MDF section, Figs. 6-8)
+# ---------------------------------------------------------------------------
+
+MODAL_CRITERIA = ("average-damping", "average-damping-ratio", "first-swing")
+
+#: Points of the log-spaced scan of a single slip force (one joint).
+MODAL_SCAN_POINTS = 129
+#: Points of each coordinate scan that seeds the multi-start (several joints).
+COORDINATE_SCAN_POINTS = 33
+#: Evaluations of the coarse full-factorial grid (several joints).
+GRID_BUDGET = 64
+#: Local searches (``scipy.optimize.minimize``, Powell) from the best distinct seeds.
+LOCAL_STARTS = 3
+
+# B0* range of the default bounds (as for a single DOF: 1 to 1000)
+_B0_STAR_RANGE = (1.0, 1000.0)
+
+
+def _modal_solver(variant) -> ModalAmplitudeAveraging:
+    if isinstance(variant, ModalAmplitudeAveraging):
+        return variant
+    if isinstance(variant, str):
+        return ModalAmplitudeAveraging(variant=variant)
+    raise TypeError(f"`variant` must be a variant name or a ModalAmplitudeAveraging, got {type(variant).__name__}")
+
+
+def _mode_count(solver: ModalAmplitudeAveraging, structure: Structure) -> int:
+    if solver.n_modes is not None and solver.n_modes > structure.n_dof:
+        raise ValueError(f"`variant.n_modes` must be at most n_dof = {structure.n_dof}, got {solver.n_modes}")
+    return structure.n_dof if solver.n_modes is None else int(solver.n_modes)
+
+
+def modal_objective(structure: Structure, modes, criterion: str = "average-damping") -> np.ndarray:
+    """The modal criterion of every mode of `modes`, shape (n_modes,) (-).
+
+    Parameters
+    ----------
+    structure : Structure
+        The structure `modes` were linearised from.
+    modes : sequence of LinearizedMode
+        From :meth:`ModalAmplitudeAveraging.linearize` (lowest first).
+    criterion : str
+        One of :data:`MODAL_CRITERIA`; see :func:`optimize_modal`.
+
+    Returns
+    -------
+    ndarray, shape (n_modes,)
+        Damping ratios (-).
+    """
+    if criterion not in MODAL_CRITERIA:
+        raise ValueError(f"`criterion` must be one of {MODAL_CRITERIA}, got {criterion!r}")
+    values = []
+    for mode in modes:
+        if criterion == "average-damping":
+            values.append(mode.zeta - mode.viscous_zeta)
+        elif criterion == "average-damping-ratio":
+            values.append(mode.zeta)
+        else:
+            amplitude = abs(mode.modal_initial_displacement)
+            if not amplitude > mode.handover_amplitude:
+                values.append(0.0)
+                continue
+            sdf = modal_structure(structure, mode.shape)
+            stiffness, dissipation = _single_dof.joint_terms(sdf, amplitude)
+            values.append(dissipation / (2.0 * (float(sdf.stiffness[0, 0]) + stiffness)))
+    return np.array(values, dtype=float)
+
+
+def _with_slip_forces(structure: Structure, indices, slip_forces) -> Structure:
+    joints = list(structure.joints)
+    for index, force in zip(indices, slip_forces):
+        joints[index] = joints[index].with_slip_force(float(force))
+    return replace(structure, joints=tuple(joints))
+
+
+class _ModalProblem:
+    """``log(slip forces) -> weighted modal criterion``, with a cache and a counter."""
+
+    def __init__(self, structure, x0, indices, solver, criterion, weights):
+        self.structure, self.x0, self.indices = structure, x0, indices
+        self.solver, self.criterion, self.weights = solver, criterion, weights
+        self.cache = {}
+        self.n_evaluations = 0
+
+    def modes(self, log_slips):
+        trial = _with_slip_forces(self.structure, self.indices, np.exp(log_slips))
+        self.n_evaluations += 1
+        return trial, self.solver.linearize(trial, self.x0)
+
+    def value(self, log_slips) -> float:
+        key = tuple(float(g) for g in np.atleast_1d(log_slips))
+        if key not in self.cache:
+            trial, modes = self.modes(np.array(key))
+            self.cache[key] = float(self.weights @ modal_objective(trial, modes, self.criterion))
+        return self.cache[key]
+
+
+def _check_joints(structure: Structure, joints) -> list[int]:
+    if isinstance(joints, str):
+        joints = [joints]
+    try:
+        names = list(joints)
+    except TypeError:
+        raise TypeError(f"`joints` must be a sequence of joint names, got {type(joints).__name__}") from None
+    if not names:
+        raise ValueError("`joints` must name at least one joint")
+    known = [joint.name for joint in structure.joints]
+    for name in names:
+        if not isinstance(name, str):
+            raise TypeError(f"`joints` must hold joint names (str), got {type(name).__name__} {name!r}")
+        if name not in known:
+            raise ValueError(f"`joints`: unknown joint {name!r}; joints are {known}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"`joints` must not repeat a joint, got {names}")
+    return [structure.joint_index(name) for name in names]
+
+
+def _check_targets(mode, weights, n_modes: int) -> tuple[np.ndarray, int | None]:
+    """The weight vector over modes, and the target mode (None for a weighted sum)."""
+    if weights is not None:
+        w = _validate.finite_array("weights", weights, ndim=1)
+        if w.shape != (n_modes,):
+            raise ValueError(f"`weights` must have one entry per mode ({n_modes}), got {w.shape[0]}")
+        if np.any(w < 0.0):
+            raise ValueError(f"`weights` must be non-negative, got {w.tolist()}")
+        if not np.any(w > 0.0):
+            raise ValueError("`weights` must have at least one positive entry")
+        return np.array(w, dtype=float), None
+    if isinstance(mode, bool) or not isinstance(mode, (int, np.integer)):
+        raise TypeError(f"`mode` must be an integer (0 = lowest mode), got {type(mode).__name__} {mode!r}")
+    if not 0 <= mode < n_modes:
+        raise ValueError(f"`mode` must be in 0 .. {n_modes - 1} (0 = lowest), got {mode}")
+    w = np.zeros(n_modes)
+    w[int(mode)] = 1.0
+    return w, int(mode)
+
+
+def _modal_stretches(modes, name: str, targets) -> list[float]:
+    """``|phi_ij y_i0|``: the stretch amplitude mode ``i`` alone gives joint `name`."""
+    return [abs(modes[i].participation[name] * modes[i].modal_initial_displacement) for i in targets]
+
+
+def _default_modal_bounds(structure: Structure, index: int, modes, targets) -> tuple[float, float]:
+    """Slip forces putting the joint's ``B0*`` in the target modes in ``[1, 1000]``.
+
+    Upper end: ``B0* = 1`` in the target mode that stretches the joint most;
+    lower end: ``B0* = 1000`` in the one that stretches it least (only modes
+    that stretch it at all). The ``B0*`` are those of the current model's
+    modes; in the ``"physical"`` variant the shapes move with the slip
+    forces, so at the ends the ``B0*`` differ slightly from 1 and 1000.
+    """
+    joint = structure.joints[index]
+    active = [s for s in _modal_stretches(modes, joint.name, targets) if s > 0.0]
+    if not active:
+        raise ValueError(
+            f"`joints`: joint {joint.name!r} is not stretched by the target mode(s) at the current slip "
+            "forces (zero participation or zero modal release), so its slip force cannot damp them"
+        )
+    scale = joint.slip_force / joint.linear_limit  # slip force per unit linear limit (k_d for Jenkins)
+    low, high = scale * min(active) / _B0_STAR_RANGE[1], scale * max(active) / _B0_STAR_RANGE[0]
+    measured = getattr(joint, "amplitude_range", None)
+    if measured is not None:
+        # amplitudes scale with the slip force (Coulomb similarity): keep the stretch measured
+        low = max(low, joint.slip_force * max(active) / measured[1])
+    if not low < high:
+        raise ValueError(f"`bounds`: no slip force of joint {joint.name!r} keeps its stretch inside its data")
+    return float(low), float(high)
+
+
+def _check_modal_bounds(bounds, n_joints: int) -> list:
+    if bounds is None:
+        return [None] * n_joints
+    try:
+        shape = np.shape(np.array(bounds, dtype=object))
+    except ValueError:
+        shape = ()
+    if n_joints == 1 and shape == (2,) and all(b is not None and np.ndim(b) == 0 for b in bounds):
+        bounds = [bounds]
+    try:
+        pairs = list(bounds)
+    except TypeError:
+        raise TypeError(f"`bounds` must be a sequence of (low, high) pairs, got {type(bounds).__name__}") from None
+    if len(pairs) != n_joints:
+        raise ValueError(f"`bounds` must hold one (low, high) pair (or None) per joint ({n_joints}), got {len(pairs)}")
+    checked = []
+    for j, pair in enumerate(pairs):
+        if pair is None:
+            checked.append(None)
+            continue
+        if np.ndim(pair) != 1 or len(pair) != 2:
+            raise ValueError(f"`bounds[{j}]` must be a (low, high) pair of slip forces, got {pair!r}")
+        low, high = _validate.positive(f"bounds[{j}][0]", pair[0]), _validate.positive(f"bounds[{j}][1]", pair[1])
+        if not low < high:
+            raise ValueError(f"`bounds[{j}]` must satisfy low < high, got {tuple(pair)}")
+        checked.append((low, high))
+    return checked
+
+
+def _line_search(problem: _ModalProblem, start: np.ndarray, j: int, low: float, high: float, n_points: int):
+    """Best ``log`` slip force of coordinate `j` (others at `start`): scan, then bounded refinement."""
+    grid = np.linspace(low, high, n_points)
+
+    def at(g):
+        x = np.array(start, dtype=float)
+        x[j] = g
+        return x
+
+    scan = np.array([problem.value(at(g)) for g in grid])
+    best = int(np.argmax(scan))
+    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, n_points - 1)]
+    result = scipy_optimize.minimize_scalar(lambda g: -problem.value(at(g)), bounds=(lo, hi), method="bounded",
+                                            options={"xatol": 1e-9})
+    x = at(float(result.x)) if -result.fun >= scan[best] else at(grid[best])
+    return x, problem.value(x)
+
+
+def _seed_grid(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """A full-factorial grid of about :data:`GRID_BUDGET` points in the log box, shape (n_points, n_joints)."""
+    n = len(low)
+    per_axis = max(2, int(np.floor(GRID_BUDGET ** (1.0 / n) + 1e-9)))
+    if per_axis**n > 4 * GRID_BUDGET:
+        from scipy.stats import qmc
+
+        unit = qmc.Sobol(d=n, scramble=True, rng=np.random.default_rng(0)).random(GRID_BUDGET)
+        return low + unit * (high - low)
+    axes = [np.linspace(lo, hi, per_axis + 2)[1:-1] for lo, hi in zip(low, high)]  # interior points
+    return np.array(np.meshgrid(*axes, indexing="ij")).reshape(n, -1).T
+
+
+def _maximise(problem: _ModalProblem, low: np.ndarray, high: np.ndarray, start: np.ndarray):
+    """Maximise over the log box ``[low, high]``; returns ``(log slip forces, value)``."""
+    if len(low) == 1:
+        return _line_search(problem, start, 0, low[0], high[0], MODAL_SCAN_POINTS)
+    seeds = [(problem.value(start), start)]
+    for j in range(len(low)):  # one-joint optima with the others at their current slip forces
+        x, value = _line_search(problem, start, j, low[j], high[j], COORDINATE_SCAN_POINTS)
+        seeds.append((value, x))
+    seeds.extend((problem.value(x), x) for x in _seed_grid(low, high))
+    seeds.sort(key=lambda item: -item[0])
+    width = high - low
+    chosen = []
+    for value, x in seeds:  # the best seeds that are not near one another
+        if all(np.max(np.abs(x - y) / width) > 0.05 for _, y in chosen):
+            chosen.append((value, x))
+        if len(chosen) == LOCAL_STARTS:
+            break
+    best_x, best_value = seeds[0][1], seeds[0][0]
+    box = list(zip(low, high))
+    for _, x in chosen:
+        result = scipy_optimize.minimize(lambda g: -problem.value(np.clip(g, low, high)), x, method="Powell",
+                                         bounds=box, options={"xtol": 1e-7, "ftol": 1e-12, "maxfev": 2000})
+        candidate = np.clip(result.x, low, high)
+        value = problem.value(candidate)
+        if value > best_value:
+            best_x, best_value = candidate, value
+    return best_x, best_value
+
+
+@dataclass(frozen=True)
+class ModalOptimum:
+    """Slip forces that maximise a modal damping criterion, and what they do to every mode.
+
+    Modes are numbered from 0 (lowest frequency) in the arrays; their labels
+    in :meth:`summary` are ``"mode 1"``, ``"mode 2"``, ... as in
+    :class:`~jointdyn.results.LinearizedMode`.
+
+    Attributes
+    ----------
+    criterion : str
+        One of :data:`MODAL_CRITERIA`.
+    variant : str
+        Modal AA variant used (``"physical"`` or ``"appendix"``).
+    joints : tuple of str
+        The joints whose slip forces were chosen.
+    slip_forces : ndarray, shape (n_joints,)
+        Optimal slip forces, in the order of `joints` (force).
+    slip_forces_before : ndarray, shape (n_joints,)
+        The model's slip forces before (force).
+    normal_loads : tuple of float or None
+        ``slip_force / friction_coefficient`` per joint, None without one (force).
+    mode : int or None
+        Target mode (0 = lowest); None when `weights` define the objective.
+    weights : ndarray or None, shape (n_modes,)
+        Weights of the weighted sum over modes, if given.
+    objective : float
+        The (weighted) criterion at the optimum (-).
+    bounds : tuple of (float, float)
+        Slip force search range per joint (force).
+    omega_before, omega_after : ndarray, shape (n_modes,)
+        Linearised modal frequencies before and after (rad/s).
+    zeta_before, zeta_after : ndarray, shape (n_modes,)
+        Total averaged modal damping ratios (viscous plus friction) (-).
+    friction_zeta_before, friction_zeta_after : ndarray, shape (n_modes,)
+        Friction share ``cbar_e,i / (2 omega_i)`` (-).
+    b0_star_before, b0_star_after : tuple of dict
+        Per mode (index 0 = lowest): joint name -> ``B0*`` of that joint in
+        that mode (-).
+    model : Model
+        The model with the optimal slip forces.
+    n_evaluations : int
+        Modal AA linearisations made.
+    wall_time_s : float
+    """
+
+    criterion: str
+    variant: str
+    joints: tuple
+    slip_forces: np.ndarray
+    slip_forces_before: np.ndarray
+    normal_loads: tuple
+    mode: int | None
+    weights: np.ndarray | None
+    objective: float
+    bounds: tuple
+    omega_before: np.ndarray
+    omega_after: np.ndarray
+    zeta_before: np.ndarray
+    zeta_after: np.ndarray
+    friction_zeta_before: np.ndarray
+    friction_zeta_after: np.ndarray
+    b0_star_before: tuple
+    b0_star_after: tuple
+    model: Model
+    n_evaluations: int = 0
+    wall_time_s: float = 0.0
+
+    def as_dict(self) -> dict:
+        """JSON-ready plain floats, lists and dicts (``None`` for a missing normal load)."""
+        return {
+            "criterion": self.criterion,
+            "variant": self.variant,
+            "joints": list(self.joints),
+            "slip_force": {name: float(f) for name, f in zip(self.joints, self.slip_forces)},
+            "slip_force_before": {name: float(f) for name, f in zip(self.joints, self.slip_forces_before)},
+            "normal_load": {name: (None if n is None else float(n)) for name, n in zip(self.joints, self.normal_loads)},
+            "mode": self.mode,
+            "weights": None if self.weights is None else [float(w) for w in self.weights],
+            "objective": float(self.objective),
+            "bounds": {name: [float(lo), float(hi)] for name, (lo, hi) in zip(self.joints, self.bounds)},
+            "modes": [
+                {
+                    "omega_before": float(self.omega_before[i]),
+                    "omega_after": float(self.omega_after[i]),
+                    "zeta_before": float(self.zeta_before[i]),
+                    "zeta_after": float(self.zeta_after[i]),
+                    "friction_zeta_before": float(self.friction_zeta_before[i]),
+                    "friction_zeta_after": float(self.friction_zeta_after[i]),
+                    "B0_star": {name: float(b) for name, b in self.b0_star_after[i].items()},
+                }
+                for i in range(len(self.zeta_after))
+            ],
+        }
+
+    def summary(self) -> str:
+        """A few lines: the optimum and its effect on every mode."""
+        if self.mode is None:
+            target = "weighted sum over modes, weights " + ", ".join(f"{w:g}" for w in self.weights)
+        else:
+            target = f"mode {self.mode + 1}"
+        lines = [f"{self.criterion} of {target} ({self.variant} modal AA): objective {self.objective:.5g}"]
+        for name, old, force, load in zip(self.joints, self.slip_forces_before, self.slip_forces, self.normal_loads):
+            text = f"  {name}: slip force {old:.5g} -> {force:.5g}"
+            if load is not None:
+                text += f" (normal load {load:.5g})"
+            lines.append(text)
+        for i in range(len(self.zeta_after)):
+            z0, z1 = self.zeta_before[i], self.zeta_after[i]
+            change = f" ({100.0 * (z1 - z0) / z0:+.0f}%)" if z0 > 0 else ""
+            b0 = ", ".join(f"{name} {self.b0_star_after[i][name]:.3g}" for name in self.joints)
+            lines.append(
+                f"  mode {i + 1}: zeta {z0:.4g} -> {z1:.4g}{change}, friction zeta "
+                f"{self.friction_zeta_before[i]:.4g} -> {self.friction_zeta_after[i]:.4g}, "
+                f"omega {self.omega_before[i]:.4g} -> {self.omega_after[i]:.4g} rad/s, B0* {b0}"
+            )
+        return "\n".join(lines)

@@ -10,7 +10,6 @@ and adds ``beta_j^2 F_c,j(A_j) / A_j`` to the stiffness and
 from __future__ import annotations
 
 import numpy as np
-from scipy import integrate
 
 from jointdyn.joints import jenkins
 from jointdyn.structure import Structure
@@ -72,18 +71,48 @@ def mean_joint_terms(structure: Structure, lower: float, upper: float) -> tuple[
     return stiffness, dissipation
 
 
+_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(16)
+_GRADING_LEVELS = 20
+
+
+def _quadrature_mesh(lower: float, upper: float, breakpoints) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of a composite 16-point Gauss-Legendre rule on ``[lower, upper]``.
+
+    Intervals end at every breakpoint inside the range; each interval that
+    starts or ends at a breakpoint (where the describing function has a
+    kink, e.g. ``(B - x_crit)^1.5`` at the slip onset) is graded
+    geometrically towards it (ratio 2, 20 levels), which keeps the rule
+    accurate to about 1e-12 relative for such algebraic end behaviour.
+    """
+    points = sorted({lower, upper, *[p for p in breakpoints if lower < p < upper]})
+    fractions = 0.5 ** np.arange(_GRADING_LEVELS, 0, -1)  # 2^-20 ... 1/2
+    edges = np.unique(np.concatenate([
+        np.concatenate([[a, b], a + (b - a) * fractions, b - (b - a) * fractions])
+        for a, b in zip(points[:-1], points[1:])
+    ]))
+    left, right = edges[:-1], edges[1:]
+    half = 0.5 * (right - left)
+    nodes = (0.5 * (left + right))[:, None] + half[:, None] * _GAUSS_NODES[None, :]
+    weights = half[:, None] * _GAUSS_WEIGHTS[None, :]
+    return nodes.ravel(), weights.ravel()
+
+
 def _mean_by_quadrature(joint, lower: float, upper: float) -> tuple[float, float]:
-    def stiffness(a):
-        return joint.fourier_coefficients(a)[0] / a if a > 0 else joint.stuck_stiffness
+    """Means of ``F_c(A)/A`` and ``-F_s(A)/A`` over ``[lower, upper]`` for any joint.
 
-    def dissipation(a):
-        return -joint.fourier_coefficients(a)[1] / a if a > 0 else 0.0
-
-    points = [joint.linear_limit] if lower < joint.linear_limit < upper else None
+    One vectorised call of ``joint.fourier_coefficients`` on a composite
+    Gauss-Legendre mesh (:func:`_quadrature_mesh`) with breakpoints at the
+    joint's linear limit and at its measured amplitudes, if it has them.
+    """
+    breakpoints = [joint.linear_limit]
+    table = getattr(joint, "amplitudes", None)
+    if table is not None:
+        breakpoints += list(np.asarray(table, dtype=float) * getattr(joint, "load_scale", 1.0))
+    nodes, weights = _quadrature_mesh(lower, upper, breakpoints)
+    nodes = np.maximum(nodes, np.finfo(float).tiny)
+    f_c, f_s = joint.fourier_coefficients(nodes)
     width = upper - lower
-    k_int = integrate.quad(stiffness, lower, upper, points=points, limit=200)[0]
-    d_int = integrate.quad(dissipation, lower, upper, points=points, limit=200)[0]
-    return k_int / width, d_int / width
+    return float(weights @ (np.asarray(f_c) / nodes)) / width, float(weights @ (-np.asarray(f_s) / nodes)) / width
 
 
 def stuck_stiffness(structure: Structure) -> float:

@@ -35,9 +35,12 @@ FREQUENCIES = ("averaged", "instantaneous")
 
 
 def b0_star(structure: Structure, amplitude: float) -> dict:
-    """Joint name -> ``B0* = |beta| B0 / linear_limit`` for displacement amplitude `amplitude`."""
+    """Joint name -> ``B0* = |beta| B0 / linear_limit`` for displacement amplitude `amplitude`.
+
+    inf for a joint whose linear limit is 0 (it dissipates at any amplitude).
+    """
     return {
-        joint.name: float(abs(beta) * amplitude / joint.linear_limit)
+        joint.name: float(abs(beta) * amplitude / joint.linear_limit) if joint.linear_limit > 0 else float("inf")
         for joint, beta in zip(structure.joints, structure.connections[:, 0])
     }
 
@@ -173,7 +176,7 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
     times, values, envelope_time, envelope : ndarray
     """
     amplitude = abs(x0)
-    if amplitude > b_lin and sigma > 0.0:
+    if amplitude > b_lin > 0.0 and sigma > 0.0:
         t_handover = np.log(amplitude / b_lin) / sigma
     else:
         t_handover = 0.0 if amplitude <= b_lin else np.inf

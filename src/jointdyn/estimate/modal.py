@@ -550,7 +550,8 @@ class ModalAmplitudeAveraging:
         modes.sort(key=lambda item: item[2].omega)
         result = []
         for number, (i, sdf, linear, stuck) in enumerate(modes, start=1):
-            b0 = {joint.name: float(abs(phi[j, i] * y0[i]) / joint.linear_limit) for j, joint in enumerate(structure.joints)}
+            b0 = {joint.name: float(abs(phi[j, i] * y0[i]) / joint.linear_limit) if joint.linear_limit > 0
+                  else float("inf") for j, joint in enumerate(structure.joints)}
             result.append(
                 LinearizedMode(
                     index=number,
