@@ -346,3 +346,14 @@ def test_loop_quadrature_validation():
         describing.loop_fourier_coefficients([1.0, 1.0, 1.0], [0.0, 1.0, 2.0])
     with pytest.raises(ValueError, match="finite"):
         describing.loop_fourier_coefficients([0.0, 1.0, np.nan], [0.0, 1.0, 2.0])
+
+
+def test_mean_coefficients_of_an_empty_range_are_the_instantaneous_values():
+    from jointdyn.joints.jenkins import JenkinsJoint, mean_coefficients
+
+    joint = JenkinsJoint("J", 0.5, 0.2)
+    for amplitude in (0.2, 0.4, 3.0):
+        f_c, f_s = joint.fourier_coefficients(amplitude)
+        stiffness, dissipation = mean_coefficients(joint, amplitude, amplitude)
+        assert stiffness == pytest.approx(f_c / amplitude, rel=1e-12)
+        assert dissipation == pytest.approx(-f_s / amplitude, rel=1e-12, abs=1e-15)

@@ -19,6 +19,15 @@ joint's force scale is the variable; other joints are held):
 
 :func:`verify` integrates the exact response over a sweep of slip forces and
 measures the same quantity from the exact extrema (:mod:`jointdyn.decay`).
+
+Multi-DOF structures (paper, MDF section, Figs. 6-8): :func:`optimize_modal`
+chooses the slip forces of one or several joints for the modal Amplitude
+Averaging damping of one mode, or of a weighted sum over modes, and reports
+what that does to every other mode ("the optimization of one mode results in
+a detrimental or nonoptimizing shift of the other mode"). Its criteria
+(:data:`MODAL_CRITERIA`) are modal damping *ratios*, not ``cbar_e*`` (see
+:func:`optimize_modal`). :func:`verify_modal` checks one mode against exact
+integration projected on the converged modes.
 """
 
 from __future__ import annotations
@@ -427,11 +436,14 @@ MODAL_SCAN_POINTS = 129
 COORDINATE_SCAN_POINTS = 33
 #: Evaluations of the coarse full-factorial grid (several joints).
 GRID_BUDGET = 64
-#: Local searches (``scipy.optimize.minimize``, Powell) from the best distinct seeds.
-LOCAL_STARTS = 3
+#: Local searches (``scipy.optimize.minimize``, Nelder-Mead) from the best distinct seeds.
+LOCAL_STARTS = 2
 
-# B0* range of the default bounds (as for a single DOF: 1 to 1000)
-_B0_STAR_RANGE = (1.0, 1000.0)
+# B0* range of the default bounds: 1000 down to just above the onset of slip. Exactly
+# B0* = 1 is left out: there the modal averaging range [y_lin, |y_0|] can have zero
+# width after rounding (the appendix variant hits it: its shapes do not move), and
+# the Jenkins means divide by that width.
+_B0_STAR_RANGE = (1.001, 1000.0)
 
 
 def _modal_solver(variant) -> ModalAmplitudeAveraging:
@@ -509,27 +521,33 @@ class _ModalProblem:
         key = tuple(float(g) for g in np.atleast_1d(log_slips))
         if key not in self.cache:
             trial, modes = self.modes(np.array(key))
-            self.cache[key] = float(self.weights @ modal_objective(trial, modes, self.criterion))
+            value = float(self.weights @ modal_objective(trial, modes, self.criterion))
+            if not np.isfinite(value):
+                raise FloatingPointError(
+                    f"modal amplitude averaging gave a non-finite {self.criterion!r} at slip forces "
+                    f"{np.exp(key).tolist()}"
+                )
+            self.cache[key] = value
         return self.cache[key]
 
 
-def _check_joints(structure: Structure, joints) -> list[int]:
+def _check_joints(structure: Structure, joints, label: str = "joints") -> list[int]:
     if isinstance(joints, str):
         joints = [joints]
     try:
         names = list(joints)
     except TypeError:
-        raise TypeError(f"`joints` must be a sequence of joint names, got {type(joints).__name__}") from None
+        raise TypeError(f"`{label}` must be a sequence of joint names, got {type(joints).__name__}") from None
     if not names:
-        raise ValueError("`joints` must name at least one joint")
+        raise ValueError(f"`{label}` must name at least one joint")
     known = [joint.name for joint in structure.joints]
     for name in names:
         if not isinstance(name, str):
-            raise TypeError(f"`joints` must hold joint names (str), got {type(name).__name__} {name!r}")
+            raise TypeError(f"`{label}` must hold joint names (str), got {type(name).__name__} {name!r}")
         if name not in known:
-            raise ValueError(f"`joints`: unknown joint {name!r}; joints are {known}")
+            raise ValueError(f"`{label}`: unknown joint {name!r}; joints are {known}")
     if len(set(names)) != len(names):
-        raise ValueError(f"`joints` must not repeat a joint, got {names}")
+        raise ValueError(f"`{label}` must not repeat a joint, got {names}")
     return [structure.joint_index(name) for name in names]
 
 
@@ -561,9 +579,9 @@ def _modal_stretches(modes, name: str, targets) -> list[float]:
 def _default_modal_bounds(structure: Structure, index: int, modes, targets) -> tuple[float, float]:
     """Slip forces putting the joint's ``B0*`` in the target modes in ``[1, 1000]``.
 
-    Upper end: ``B0* = 1`` in the target mode that stretches the joint most;
-    lower end: ``B0* = 1000`` in the one that stretches it least (only modes
-    that stretch it at all). The ``B0*`` are those of the current model's
+    Upper end: ``B0* = 1.001`` (just above the onset of slip) in the target
+    mode that stretches the joint most; lower end: ``B0* = 1000`` in the one
+    that stretches it least (only modes that stretch it at all). The ``B0*`` are those of the current model's
     modes; in the ``"physical"`` variant the shapes move with the slip
     forces, so at the ends the ``B0*`` differ slightly from 1 and 1000.
     """
@@ -589,15 +607,11 @@ def _check_modal_bounds(bounds, n_joints: int) -> list:
     if bounds is None:
         return [None] * n_joints
     try:
-        shape = np.shape(np.array(bounds, dtype=object))
-    except ValueError:
-        shape = ()
-    if n_joints == 1 and shape == (2,) and all(b is not None and np.ndim(b) == 0 for b in bounds):
-        bounds = [bounds]
-    try:
         pairs = list(bounds)
     except TypeError:
         raise TypeError(f"`bounds` must be a sequence of (low, high) pairs, got {type(bounds).__name__}") from None
+    if n_joints == 1 and len(pairs) == 2 and all(b is not None and np.ndim(b) == 0 for b in pairs):
+        pairs = [tuple(pairs)]  # one joint: a plain (low, high)
     if len(pairs) != n_joints:
         raise ValueError(f"`bounds` must hold one (low, high) pair (or None) per joint ({n_joints}), got {len(pairs)}")
     checked = []
@@ -633,13 +647,17 @@ def _line_search(problem: _ModalProblem, start: np.ndarray, j: int, low: float, 
 
 
 def _seed_grid(low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """A full-factorial grid of about :data:`GRID_BUDGET` points in the log box, shape (n_points, n_joints)."""
+    """About :data:`GRID_BUDGET` seed points in the log box, shape (n_points, n_joints).
+
+    A full-factorial grid of interior points (``per_axis`` per joint) while
+    that stays under ``4 * GRID_BUDGET`` points, else a seeded Latin hypercube.
+    """
     n = len(low)
     per_axis = max(2, int(np.floor(GRID_BUDGET ** (1.0 / n) + 1e-9)))
-    if per_axis**n > 4 * GRID_BUDGET:
-        from scipy.stats import qmc
-
-        unit = qmc.Sobol(d=n, scramble=True, rng=np.random.default_rng(0)).random(GRID_BUDGET)
+    if per_axis**n > 4 * GRID_BUDGET:  # many joints: a seeded Latin hypercube instead
+        rng = np.random.default_rng(0)
+        strata = rng.permuted(np.tile(np.arange(GRID_BUDGET), (n, 1)), axis=1).T
+        unit = (strata + rng.random((GRID_BUDGET, n))) / GRID_BUDGET
         return low + unit * (high - low)
     axes = [np.linspace(lo, hi, per_axis + 2)[1:-1] for lo, hi in zip(low, high)]  # interior points
     return np.array(np.meshgrid(*axes, indexing="ij")).reshape(n, -1).T
@@ -664,9 +682,15 @@ def _maximise(problem: _ModalProblem, low: np.ndarray, high: np.ndarray, start: 
             break
     best_x, best_value = seeds[0][1], seeds[0][0]
     box = list(zip(low, high))
-    for _, x in chosen:
-        result = scipy_optimize.minimize(lambda g: -problem.value(np.clip(g, low, high)), x, method="Powell",
-                                         bounds=box, options={"xtol": 1e-7, "ftol": 1e-12, "maxfev": 2000})
+    for value, x in chosen:
+        # simplex edges of 10% of the box, pointing inwards
+        step = 0.1 * width * np.where(x + 0.1 * width <= high, 1.0, -1.0)
+        simplex = np.vstack([x, x + np.diag(step)])
+        result = scipy_optimize.minimize(
+            lambda g: -problem.value(np.clip(g, low, high)), x, method="Nelder-Mead", bounds=box,
+            options={"initial_simplex": simplex, "xatol": 1e-5, "fatol": 1e-9 * max(abs(value), 1e-300),
+                     "maxfev": 400 * len(x)},
+        )
         candidate = np.clip(result.x, low, high)
         value = problem.value(candidate)
         if value > best_value:
@@ -743,7 +767,16 @@ class ModalOptimum:
     wall_time_s: float = 0.0
 
     def as_dict(self) -> dict:
-        """JSON-ready plain floats, lists and dicts (``None`` for a missing normal load)."""
+        """JSON-ready plain floats, lists and dicts.
+
+        Keys: ``criterion``, ``variant``, ``joints``, ``slip_force`` and
+        ``slip_force_before`` (name -> force), ``normal_load`` (name -> force
+        or None), ``mode`` (0-based, None for weights), ``weights``,
+        ``objective``, ``bounds`` (name -> [low, high]) and ``modes``: one
+        dict per mode, lowest first, with ``omega_before/after``,
+        ``zeta_before/after``, ``friction_zeta_before/after`` and ``B0_star``
+        (joint name -> B0* after).
+        """
         return {
             "criterion": self.criterion,
             "variant": self.variant,
@@ -791,3 +824,338 @@ class ModalOptimum:
                 f"omega {self.omega_before[i]:.4g} -> {self.omega_after[i]:.4g} rad/s, B0* {b0}"
             )
         return "\n".join(lines)
+
+
+def optimize_modal(model: Model, joints, mode: int = 0, criterion: str = "average-damping", weights=None,
+                   bounds=None, variant="physical") -> ModalOptimum:
+    """Slip forces of `joints` that maximise the averaged damping of one mode, or a weighted sum over modes.
+
+    The modal Amplitude Averaging (:class:`~jointdyn.estimate.modal.ModalAmplitudeAveraging`)
+    is redone at every trial: the modes, their releases ``y_i0 = u_i^T M x0``
+    and the joints' ``B0*`` all move with the slip forces (paper, MDF
+    section: "the correct manipulation of the normal load shifts the
+    nondimensional modal initial condition").
+
+    Parameters
+    ----------
+    model : Model
+        Any number of DOF (one DOF is the single-mode case); released from
+        its initial displacement ``x0`` (length).
+    joints : sequence of str
+        Names of the joints whose slip forces are the variables (a single
+        name is accepted). The other joints keep their slip forces.
+    mode : int
+        Target mode, 0 = lowest frequency (``"mode 1"``). Ignored when
+        `weights` is given.
+    criterion : str
+        One of :data:`MODAL_CRITERIA` (see Notes).
+    weights : array_like or None, shape (n_modes,)
+        Non-negative weights: the objective is ``sum_i weights[i] z_i``
+        instead of ``z_mode``.
+    bounds : None, (low, high), or sequence of (low, high) or None per joint
+        Slip force search range of each joint (force), ``0 < low < high``.
+        Default (also for a None entry): from ``B0* = 1000`` in the target
+        mode that stretches the joint least to ``B0* = 1.001`` (just above the
+        onset of slip) in the one that stretches it most, with the ``B0*`` of
+        the modes of `model` as given (target modes: `mode`, or those with
+        positive weight). A plain pair is allowed for one joint.
+    variant : {"physical", "appendix"} or ModalAmplitudeAveraging
+        How the modes are found (see :mod:`jointdyn.estimate.modal`), or a
+        configured method object.
+
+    Returns
+    -------
+    ModalOptimum
+        With the per-mode table before (the model as given) and after.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: unknown or repeated joint, a joint the target
+        modes do not stretch, `mode` out of range, bad `weights` or
+        `bounds`, unknown `criterion`.
+
+    Notes
+    -----
+    Each mode ``i`` (unit modal mass) is the modal SDF
+    ``y'' + c_i y' + k_i y = -sum_j phi_ij f_j(phi_ij y)`` averaged over
+    ``[y_lin,i, |y_i0|]`` (:mod:`jointdyn.estimate.modal`), giving
+    ``kbar_e,i``, ``cbar_e,i`` and ``omegabar_i = sqrt(k_i + kbar_e,i)``.
+    The criterion ``z_i`` of mode ``i``:
+
+    ``"average-damping"``
+        the averaged *friction* damping ratio
+        ``zeta_f,i = cbar_e,i / (2 omegabar_i)``
+        (``LinearizedMode.zeta - LinearizedMode.viscous_zeta``). For one
+        Jenkins joint of stiffness ``k_d`` this is (Eqs. 19-27, NOTES.md §2)
+        ``cbar_e*(B0*_i) / (k_i / (k_d phi_i^2) + kbar_e*(B0*_i))`` with
+        ``B0*_i = k_d |phi_i y_i0| / slip_force``.
+    ``"average-damping-ratio"``
+        the total averaged damping ratio
+        ``zeta_i = (c_i + cbar_e,i) / (2 omegabar_i)``; it adds the viscous
+        share, which moves with ``omegabar_i``.
+    ``"first-swing"``
+        the instantaneous friction damping ratio at the release amplitude
+        (the modal analogue of point D of Fig. 3)::
+
+            zeta_1,i = sum_j phi_ij^2 (-F_s,j(A_ij) / A_ij)
+                       / (2 (k_i + sum_j phi_ij^2 F_c,j(A_ij) / A_ij)),
+            A_ij = |phi_ij y_i0|
+
+        and 0 if no joint slips in the mode.
+
+    Why a damping *ratio* and not the single-DOF ``cbar_e*``: ``cbar_e*``
+    is made nondimensional with ``c_o = 2 sqrt(k_d phi_i^2)``, a scale that
+    changes with the participation ``phi_i`` (hence with the slip forces in
+    the ``"physical"`` variant) and is not defined for several joints with
+    different ``k_d``. The modal friction damping ratio is the design
+    quantity: it sets the mode's decay rate ``sigma_i = zeta_i omegabar_i``,
+    adds to the viscous ratio, and compares across modes, so a weighted sum
+    over modes means something. Consequence: for one DOF and one Jenkins
+    joint, ``"average-damping"`` here is *not* :func:`optimize_joint`'s
+    ``cbar_e*`` (optimum ``B0* = 3.16``) but its friction share of the
+    damping ratio (optimum ``B0* = 4.57`` for ``k = k_d``, NOTES.md §2).
+
+    Search, over ``log(slip force)``: for one joint a scan of
+    :data:`MODAL_SCAN_POINTS` log-spaced points, then
+    ``scipy.optimize.minimize_scalar(method="bounded")`` between the
+    neighbours of the best. For several joints, seeds are the model's own
+    slip forces (clipped to the bounds), a coordinate scan with bounded
+    refinement of each joint alone (the others at the model's slip forces;
+    :data:`COORDINATE_SCAN_POINTS` points) and a full-factorial grid of
+    about :data:`GRID_BUDGET` points (a seeded Latin hypercube for many
+    joints); ``scipy.optimize.minimize(method="Nelder-Mead", bounds=...)``,
+    with an initial simplex of 10% of the box, then runs from the
+    :data:`LOCAL_STARTS` best seeds that are apart by more than 5% of the
+    box in some coordinate, and the best point found is returned. The
+    criterion has kinks (a joint starting or stopping to slip in a mode, the
+    handover amplitude switching from one joint to another), and optima of
+    several joints sit on such ridges (on the 5-DOF chain: where two joints
+    reach the same ``B0*`` in the target mode, so that they all start to
+    slip at the same modal amplitude). Gradient methods stall on the ridge
+    (L-BFGS-B with finite differences: up to 5% short with three joints on
+    that chain) and Powell zig-zags along it (2-4 times the evaluations,
+    one start stuck 1% short); Nelder-Mead follows it.
+
+    Modes are identified by their order in frequency at each trial; where
+    two linearised frequencies cross within the bounds, "mode k" changes
+    identity there.
+    """
+    import time
+
+    start_time = time.perf_counter()
+    if not isinstance(model, Model):
+        raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
+    if criterion not in MODAL_CRITERIA:
+        raise ValueError(f"`criterion` must be one of {MODAL_CRITERIA}, got {criterion!r}")
+    solver = _modal_solver(variant)
+    structure = model.structure
+    x0 = np.asarray(model.initial_displacement, dtype=float)
+    if not np.any(x0 != 0.0):
+        raise ValueError("`initial_displacement` must be non-zero to optimise the joints for its decay")
+    indices = _check_joints(structure, joints)
+    names = tuple(structure.joints[j].name for j in indices)
+    n_modes = _mode_count(solver, structure)
+    w, target_mode = _check_targets(mode, weights, n_modes)
+    user_bounds = _check_modal_bounds(bounds, len(indices))
+    modes_before = solver.linearize(structure, x0)
+    targets = [i for i in range(n_modes) if w[i] > 0.0]
+    box = tuple(
+        pair if pair is not None else _default_modal_bounds(structure, j, modes_before, targets)
+        for j, pair in zip(indices, user_bounds)
+    )
+    low = np.log([pair[0] for pair in box])
+    high = np.log([pair[1] for pair in box])
+    forces_before = np.array([structure.joints[j].slip_force for j in indices], dtype=float)
+    problem = _ModalProblem(structure, x0, indices, solver, criterion, w)
+    log_slips, value = _maximise(problem, low, high, np.clip(np.log(forces_before), low, high))
+    slip_forces = np.exp(np.asarray(log_slips, dtype=float))
+    tuned, modes_after = problem.modes(np.log(slip_forces))
+    normal_loads = tuple(getattr(tuned.joints[j], "normal_load", None) for j in indices)
+
+    def table(modes):
+        friction = np.array([m.zeta - m.viscous_zeta for m in modes])
+        return (np.array([m.omega for m in modes]), np.array([m.zeta for m in modes]), friction,
+                tuple(dict(m.b0_star) for m in modes))
+
+    omega_0, zeta_0, friction_0, b0_0 = table(modes_before)
+    omega_1, zeta_1, friction_1, b0_1 = table(modes_after)
+    return ModalOptimum(
+        criterion=criterion,
+        variant=solver.variant,
+        joints=names,
+        slip_forces=_readonly(slip_forces),
+        slip_forces_before=_readonly(forces_before),
+        normal_loads=normal_loads,
+        mode=target_mode,
+        weights=None if target_mode is not None else _readonly(w),
+        objective=float(value),
+        bounds=tuple((float(lo), float(hi)) for lo, hi in box),
+        omega_before=_readonly(omega_0),
+        omega_after=_readonly(omega_1),
+        zeta_before=_readonly(zeta_0),
+        zeta_after=_readonly(zeta_1),
+        friction_zeta_before=_readonly(friction_0),
+        friction_zeta_after=_readonly(friction_1),
+        b0_star_before=b0_0,
+        b0_star_after=b0_1,
+        model=replace(model, structure=tuned),
+        n_evaluations=problem.n_evaluations,
+        wall_time_s=time.perf_counter() - start_time,
+    )
+
+
+def _readonly(array) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+#: Measurement range end for a mode predicted not to slip (handover >= release):
+#: from ``|y_i0|`` down to this fraction of it.
+UNSLIPPING_FRACTION = 0.5
+
+
+def measured_modal_damping(mode, extrema) -> tuple[float, tuple[float, float]]:
+    """The friction damping ratio of `mode` measured on exact modal extrema.
+
+    Parameters
+    ----------
+    mode : LinearizedMode
+        The converged mode (its shape projected the exact response).
+    extrema : Extrema
+        Extrema of the exact modal coordinate ``y_i = u_i^T M x`` (modal coordinate).
+
+    Returns
+    -------
+    friction_zeta : float
+        ``(sigma - c_i / 2) / omega_n`` (-).
+    amplitude_range : (float, float)
+        ``(upper, lower)`` modal amplitudes measured over.
+
+    Notes
+    -----
+    :func:`jointdyn.decay.decay_rate` gives the mean decay rate ``sigma``
+    and damped frequency ``omega_d`` while the swing amplitude of ``y_i``
+    (half peak-to-peak) falls from ``upper = |y_i0|`` to ``lower``: the
+    mode's handover amplitude ``min_j linear_limit_j / |phi_ij|`` (the range
+    the AA averages over), or, if that is not below ``|y_i0|`` (the mode is
+    predicted not to slip, friction damping 0), ``lower =``
+    :data:`UNSLIPPING_FRACTION` ``* |y_i0|``. With ``omega_n =
+    sqrt(sigma^2 + omega_d^2)`` and the modal viscous damping
+    ``c_i = u_i^T C u_i`` (unit modal mass), a linear oscillator with
+    damping ``c_i + c_f`` gives back ``c_f / (2 omega_n)``, the quantity
+    AA predicts as ``cbar_e,i / (2 omegabar_i)``.
+    """
+    y0 = float(mode.modal_initial_displacement)
+    upper = abs(y0)
+    if upper == 0.0:
+        raise ValueError(f"{mode.label} is not excited (modal release 0): nothing to measure")
+    lower = mode.handover_amplitude if mode.handover_amplitude < upper else UNSLIPPING_FRACTION * upper
+    sigma, omega_d = decay.decay_rate(extrema, y0, upper, lower)
+    viscous = mode.linearized.damping - mode.friction_damping  # c_i
+    omega_n = float(np.hypot(sigma, omega_d))
+    return float((sigma - 0.5 * viscous) / omega_n), (upper, float(lower))
+
+
+@dataclass(frozen=True)
+class ModalVerification(Verification):
+    """A slip-force sweep of one joint: a mode's AA friction damping ratio against the exact one.
+
+    ``criterion`` is ``"average-damping"`` (the friction damping ratio of
+    :func:`optimize_modal`); ``b0_star`` is the joint's ``B0*`` in the mode.
+
+    Attributes
+    ----------
+    mode : int
+        The mode (0 = lowest).
+    variant : str
+        Modal AA variant.
+    amplitude_range : ndarray, shape (n, 2)
+        ``(upper, lower)`` modal amplitudes each measurement spans (modal coordinate).
+    """
+
+    mode: int = 0
+    variant: str = "physical"
+    amplitude_range: np.ndarray | None = None
+
+
+def verify_modal(model: Model, joint: str, mode: int, slip_forces, t_end: float, variant="physical",
+                 progress=None) -> ModalVerification:
+    """Sweep the slip force of `joint`; for each, a mode's friction damping ratio from AA and from exact integration.
+
+    For each slip force the modal AA gives the converged modes and the
+    predicted friction damping ratio ``cbar_e,i / (2 omegabar_i)`` of mode
+    `mode`; the exact response (``jointdyn.simulate.simulate(...,
+    method="exact", modes=U)``, ``U`` the converged mass-normalised shapes of
+    that model) is projected on them, and :func:`measured_modal_damping`
+    reads the same ratio off the extrema of ``y_mode``.
+
+    Parameters
+    ----------
+    model : Model
+    joint : str
+        The joint whose slip force is swept.
+    mode : int
+        Mode, 0 = lowest.
+    slip_forces : array_like, shape (n,)
+        At least 3 positive, increasing slip forces (force).
+    t_end : float
+        Integration time per point (time): long enough for the mode to decay
+        to its handover amplitude.
+    variant : {"physical", "appendix"} or ModalAmplitudeAveraging
+    progress : callable or None
+        Called with no argument after each point.
+
+    Returns
+    -------
+    ModalVerification
+        ``best_predicted`` / ``best_measured``: sweep maxima refined by a
+        parabola in ``log(slip_force)`` through the three best points.
+    """
+    import time
+
+    from jointdyn.simulate import simulate
+
+    start = time.perf_counter()
+    if not isinstance(model, Model):
+        raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
+    solver = _modal_solver(variant)
+    structure = model.structure
+    index = _check_joints(structure, [joint], "joint")[0]
+    _check_targets(mode, None, _mode_count(solver, structure))
+    t_end = _validate.positive("t_end", t_end)
+    forces = _validate.finite_array("slip_forces", slip_forces, ndim=1)
+    if len(forces) < 3 or np.any(forces <= 0) or np.any(np.diff(forces) <= 0):
+        raise ValueError("`slip_forces` must hold at least 3 positive, increasing values")
+    x0 = np.asarray(model.initial_displacement, dtype=float)
+    predicted, measured, b0, spans = [], [], [], []
+    for force in forces:
+        trial = replace(model, structure=_with_slip_forces(structure, [index], [force]))
+        modes = solver.linearize(trial.structure, x0)
+        shapes = np.column_stack([m.shape for m in modes])
+        response = simulate(trial, t_end, method="exact", modes=shapes)
+        target = modes[mode]
+        predicted.append(target.zeta - target.viscous_zeta)
+        value, span = measured_modal_damping(target, response.modal_extrema[mode])
+        measured.append(value)
+        spans.append(span)
+        b0.append(target.b0_star[joint])
+        if progress is not None:
+            progress()
+    predicted, measured = np.array(predicted), np.array(measured)
+    log_f = np.log(forces)
+    return ModalVerification(
+        criterion="average-damping",
+        joint=joint,
+        slip_force=forces,
+        b0_star=np.array(b0),
+        predicted=predicted,
+        measured=measured,
+        best_predicted=float(np.exp(_parabola_peak(log_f, predicted))),
+        best_measured=float(np.exp(_parabola_peak(log_f, measured))),
+        wall_time_s=time.perf_counter() - start,
+        mode=int(mode),
+        variant=solver.variant,
+        amplitude_range=np.array(spans).reshape(len(forces), 2),
+    )

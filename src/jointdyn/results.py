@@ -7,7 +7,7 @@ comparing any method with the exact one is one loop.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -125,6 +125,9 @@ class TimeResponse:
         Integration steps (RK4) or linear phases (exact).
     wall_time_s : float
         Wall-clock time of the integration (s).
+    diagnostics : dict
+        Method-specific cost counters (exact: ``n_factorizations``,
+        ``n_patterns``, ``n_fallback_phases``).
     """
 
     method: str
@@ -141,6 +144,7 @@ class TimeResponse:
     modal_extrema: tuple | None = None
     n_steps: int = 0
     wall_time_s: float = 0.0
+    diagnostics: dict = field(default_factory=dict, compare=False)
 
     @property
     def n_events(self) -> int:

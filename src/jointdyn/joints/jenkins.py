@@ -284,7 +284,8 @@ def mean_coefficients(joint: JenkinsJoint, lower, upper):
     ----------
     joint : JenkinsJoint
     lower, upper : float
-        Stretch amplitude range (length), ``0 <= lower < upper``.
+        Stretch amplitude range (length), ``0 <= lower <= upper``; an empty
+        range gives the instantaneous values at `upper`.
 
     Returns
     -------
@@ -302,6 +303,9 @@ def mean_coefficients(joint: JenkinsJoint, lower, upper):
     x_crit = joint.x_crit
     lo, hi = lower / x_crit, upper / x_crit
     width = hi - lo
+    if width <= 1e-12 * max(hi, 1.0):  # an empty range: the value at that amplitude
+        b = max(hi, np.finfo(float).tiny)
+        return float(joint.stiffness * stiffness_star(b)), float(2.0 * joint.stiffness * damping_star(b))
     stiffness = joint.stiffness * (_integral_stiffness_star(hi) - _integral_stiffness_star(lo)) / width
     dissipation = 2.0 * joint.stiffness * (_integral_damping_star(hi) - _integral_damping_star(lo)) / width
     return float(stiffness), float(dissipation)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter, ScalarFormatter
 
 from jointdyn import decay
 from jointdyn.joints import jenkins
@@ -93,6 +94,10 @@ def plot_verification(verification, ax=None):
     ax.plot(verification.b0_star[order], verification.measured[order], "o", ms=3.5, color="0.2",
             label="measured on exact response")
     ax.set_xscale("log")
+    ax.xaxis.set_major_formatter(ScalarFormatter())
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks([t for t in (1, 1.5, 2, 3, 5, 10, 20, 50, 100)
+                   if verification.b0_star.min() <= t <= verification.b0_star.max()])
     ax.set_xlabel("B0* of the tuned joint")
     ax.set_ylabel(verification.criterion)
     ax.set_title(f"Slip-force sweep, criterion '{verification.criterion}'", fontsize=10)
@@ -117,3 +122,58 @@ def plot_comparison(comparison, ax=None, row: int = 0):
 def save(fig: Figure, path) -> None:
     """Save `fig` as PNG at 130 dpi."""
     fig.savefig(path, dpi=130)
+
+
+def figure_modal(title: str, time, exact_modal, estimates: dict) -> Figure:
+    """Figs. 6-7: exact modal responses (projected on the converged modes) against modal AA envelopes.
+
+    Parameters
+    ----------
+    title : str
+    time : ndarray, shape (n_times,)
+    exact_modal : dict
+        Estimate label -> exact modal history, shape (n_modes, n_times), projected
+        on that estimate's modes.
+    estimates : dict
+        Label (e.g. ``"appendix"``) -> modal DecayEstimate.
+    """
+    first = next(iter(estimates.values()))
+    n_modes = len(first.labels)
+    fig = Figure(figsize=(11.0, 3.6 * n_modes), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(n_modes, 1))
+    colors = ("tab:red", "tab:blue", "tab:green")
+    for i, ax in enumerate(axes):
+        for (label, history), color in zip(exact_modal.items(), ("0.2", "0.6")):
+            ax.plot(time, history[i], lw=0.9, color=color, label=f"exact, projected on {label} modes")
+        for (label, est), color in zip(estimates.items(), colors):
+            env = est.envelope[i]
+            ax.plot(est.envelope_time, env, color=color, lw=1.3, label=f"modal AA envelope ({label})")
+            ax.plot(est.envelope_time, -env, color=color, lw=1.3)
+        ax.set_title(f"{first.labels[i]}", fontsize=10)
+        ax.set_xlabel("time")
+        ax.set_ylabel("modal displacement y")
+    axes[0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(title)
+    return fig
+
+
+def figure_8(cases: dict) -> Figure:
+    """Fig. 8: exact modal decay envelopes scaled by the initial modal displacement.
+
+    `cases` maps a mode label to ``{system label: (Extrema, y0, AA DecayEstimate row envelope (t, env))}``.
+    """
+    fig = Figure(figsize=(6.0 * len(cases), 4.5), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(cases)))
+    for ax, (mode_label, systems) in zip(axes, cases.items()):
+        for system, (extrema, y0, (t_env, env)) in systems.items():
+            mid, amp = decay.half_swings(extrema, y0)
+            line, = ax.plot(np.concatenate([[0.0], mid]), np.concatenate([[1.0], amp / abs(y0)]), "o-", ms=2.5,
+                            lw=0.8, label=f"{system}: exact")
+            ax.plot(t_env, env / abs(y0), "--", color=line.get_color(), lw=1.0, label=f"{system}: modal AA")
+        ax.set_yscale("log")
+        ax.set_xlabel("time")
+        ax.set_ylabel("swing amplitude / |y0|")
+        ax.set_title(mode_label, fontsize=10)
+        ax.legend(fontsize=8)
+    fig.suptitle("Scaled modal decay envelopes: non-optimised against optimised normal load")
+    return fig

@@ -1,0 +1,114 @@
+"""Time integration of structures with Jenkins joints.
+
+One driver, :func:`simulate`, and one class per method in :data:`METHODS`:
+
+- :class:`~jointdyn.simulate.exact.Exact` (``"exact"``): event-driven, each
+  linear phase in closed form; exact up to round-off. The reference.
+- :class:`~jointdyn.simulate.rk4.RK4` (``"rk4"``): fixed-step classical
+  Runge-Kutta, the paper's reference; its order drops at stick/slip switches.
+
+A method is a frozen dataclass holding its options, with a class attribute
+``name`` and ``integrate(model, t_end, output_times, modes) -> TimeResponse``
+(called by :func:`simulate` with validated arguments). Both return the same
+:class:`~jointdyn.results.TimeResponse`, so comparing a method with the
+exact one is one loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from jointdyn import _validate
+from jointdyn.simulate import _phase
+from jointdyn.simulate.exact import Exact
+from jointdyn.simulate.rk4 import RK4
+from jointdyn.structure import Model
+
+#: Method names and their classes (default options).
+METHODS = {"exact": Exact, "rk4": RK4}
+
+__all__ = ["METHODS", "Exact", "RK4", "simulate"]
+
+
+def _resolve_method(method):
+    if isinstance(method, str):
+        try:
+            return METHODS[method]()
+        except KeyError:
+            raise ValueError(f"unknown `method` {method!r}; valid names are {sorted(METHODS)}") from None
+    if isinstance(method, tuple(METHODS.values())):
+        return method
+    raise TypeError(
+        f"`method` must be one of {sorted(METHODS)} or a configured method object "
+        f"({', '.join(cls.__name__ for cls in METHODS.values())}), got {type(method).__name__}"
+    )
+
+
+def simulate(model: Model, t_end: float, method="exact", output_times=None, modes=None):
+    """Transient response of `model` released from its initial displacement.
+
+    The structure is pushed quasi-statically from rest to
+    ``model.initial_displacement`` (sliders from
+    :meth:`~jointdyn.structure.Structure.release_sliders`, NOTES.md §1) and
+    released with zero velocity at ``t = 0``.
+
+    Parameters
+    ----------
+    model : Model
+        Structure (Jenkins joints only) and initial displacement (length).
+    t_end : float
+        End time (time), > 0.
+    method : str or method object
+        ``"exact"`` (default), ``"rk4"``, or a configured ``Exact(...)`` /
+        ``RK4(dt=...)``; see :data:`METHODS`.
+    output_times : array_like or None, shape (n_times,)
+        Increasing times in ``[0, t_end]`` (time) at which to return
+        displacement and velocity. None: no time history.
+    modes : array_like or None, shape (n_dof, n_modes)
+        Mass-normalised mode shapes; then ``modal_extrema`` holds the extrema
+        of the modal coordinates ``y_i = modes[:, i] @ M @ x``.
+
+    Returns
+    -------
+    TimeResponse
+        Extrema per DOF (``0 < t <= t_end``), stick/slip events, energy
+        account, rest position (if no joint can slip again), optional
+        history. The exact method also attaches ``result.diagnostics``, a dict of
+        cost counters (``n_factorizations``: pattern decompositions computed,
+        ``n_patterns``, ``n_fallback_phases``).
+
+    Raises
+    ------
+    TypeError
+        If a joint is not a Jenkins joint (a measured joint has only a
+        describing function), or `method` is not a method.
+    ValueError
+        For a non-positive `t_end`, an unknown method name, or badly shaped
+        `output_times` / `modes`.
+
+    Notes
+    -----
+    Equation of motion (NOTES.md §1, paper Eq. 1 for one DOF)::
+
+        M x'' + C x' + K x = - sum_j b_j f_j,   f_j = k_j (b_j @ x - y_j),  |f_j| <= muN_j
+    """
+    if not isinstance(model, Model):
+        raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
+    t_end = _validate.positive("t_end", t_end)
+    solver = _resolve_method(method)
+    _phase.jenkins_arrays(model.structure)  # TypeError for non-Jenkins joints
+    n = model.structure.n_dof
+    if output_times is not None:
+        output_times = _validate.finite_array("output_times", output_times, ndim=1)
+        if output_times.size and (output_times[0] < 0.0 or output_times[-1] > t_end):
+            raise ValueError(f"`output_times` must lie in [0, t_end] = [0, {t_end}]")
+        if np.any(np.diff(output_times) <= 0.0):
+            raise ValueError("`output_times` must be strictly increasing")
+        output_times = np.array(output_times)
+    if modes is not None:
+        modes = _validate.finite_array("modes", modes)
+        if modes.ndim == 1:
+            modes = modes.reshape(n, 1) if modes.size == n else modes
+        if modes.ndim != 2 or modes.shape[0] != n:
+            raise ValueError(f"`modes` must have shape (n_dof, n_modes) = ({n}, n_modes), got {modes.shape}")
+    return solver.integrate(model, t_end, output_times, modes)

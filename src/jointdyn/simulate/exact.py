@@ -1,0 +1,835 @@
+"""Event-driven integration, exact up to round-off.
+
+Between stick/slip switches the equations are linear with constant
+coefficients (NOTES.md §4), so each *phase* is solved in closed form
+(:mod:`jointdyn.simulate._phase`) and the switches are located as roots of
+the closed form. The result is a reference for every approximate method.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from jointdyn import _validate
+from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse
+from jointdyn.simulate import _phase
+from jointdyn.simulate._phase import EPS
+from jointdyn.structure import Structure
+
+_TAYLOR_ORDERS = 4  # derivatives 0..3 of a velocity-type quantity
+
+
+@dataclass(frozen=True)
+class Exact:
+    """Event-driven integration with closed-form phases (the reference).
+
+    Parameters
+    ----------
+    samples_per_period : int
+        Sampling density of the switch/extremum search (-): samples per
+        period of the phase's highest oscillation frequency, >= 8. See
+        *Notes*.
+    max_events : int
+        Safety limit on the number of linear phases (-); exceeding it raises
+        ``RuntimeError`` with the time reached.
+    extrema_floor : float
+        Once no joint can slip again, extrema are searched only while the
+        amplitude about the rest position exceeds ``extrema_floor`` times the
+        initial amplitude ``max |x0|`` (-); below that the "extrema" would be
+        round-off. In (0, 1).
+
+    Notes
+    -----
+    **Phases.** With the stick/slip pattern fixed the structure obeys
+    ``M x'' + C x' + K_p x = f_p`` (see :mod:`jointdyn.simulate._phase`),
+    solved as ``z(t) = V exp(Lambda t) V^-1 z0`` plus the forcing term (eigen
+    path), or by matrix exponentials where ``V`` is ill conditioned
+    (critically damped or undamped rigid-body motion). Each pattern's
+    decomposition is computed once and cached (keyed by the set of stuck
+    joints, which alone fixes ``K_p``; slip directions and slider positions
+    only change the forcing).
+
+    **Events.** Switch functions: ``muN_j -+ f_j`` for stuck joints (slip
+    starts when one reaches 0), ``s_j b_j @ v`` for slipping joints (stick
+    when it reaches 0). Reported, not switches: ``v_i`` (extrema of each
+    DOF) and modal velocities. All are sampled on a grid and bracketed roots
+    are located to ``4 eps |t|`` (``scipy.optimize.brentq`` for switches, a
+    vectorised safeguarded Newton iteration for extrema).
+
+    **Sampling grid.** Phase-local times ``t_k``: the step starts at
+    ``2 pi / (N max|lambda|)`` (resolves the fastest decay), grows
+    geometrically by ``1 + 2 pi / N`` and is capped at ``2 pi / (N omega_max)``
+    with ``omega_max = max |Im lambda|`` and ``N = samples_per_period``.
+    Besides sign changes between samples, a sign change of the derivative
+    (a local minimum of a switch function, or of ``|v_i|``) is refined to the
+    exact minimum, so a root pair inside one interval is found too. A root
+    can be missed only if a function has more than one local minimum inside
+    one interval, i.e. an interval of ``1/N`` of the shortest period
+    contains two extrema of one function's derivative.
+
+    **New pattern.** At a switch, every joint whose force is at its slip
+    limit (within round-off) is classified from the Taylor series of
+    ``s_j b_j @ v``: the first derivative that is not round-off decides
+    (positive: slipping, else stuck). Orders 0 and 1 do not depend on the
+    pattern; higher orders are evaluated with the candidate pattern, which
+    is iterated to a fixed point. Several joints switching at the same
+    instant are so handled together.
+
+    **Stopping.** In an all-stuck phase the energy certificate of
+    :class:`~jointdyn.simulate._phase.StuckEquilibrium` proves that no joint
+    slips again; from then on only extrema are searched (up to `t_end`, or
+    until the amplitude falls below `extrema_floor`), and ``rest_position``
+    is the equilibrium of the all-stuck system.
+
+    **Energy.** Viscous dissipation in closed form per phase; friction
+    ``sum muN_j |slider travel|``; stored energy at both ends. The residual
+    is round-off.
+
+    **Decoupled motion.** Directions that no stiffness, damper or joint acts
+    on (undamped rigid-body modes of a free structure) keep their initial
+    value and are removed before integrating, so that free-free structures
+    stay on the eigen path.
+
+    **Cost counters.** The result carries ``result.diagnostics``, a dict with
+    ``n_factorizations`` (decompositions computed), ``n_patterns`` (distinct
+    stuck sets met) and ``n_fallback_phases`` (phases on the
+    matrix-exponential path).
+    """
+
+    samples_per_period: int = 16
+    max_events: int = 100_000
+    extrema_floor: float = 1e-12
+
+    name: ClassVar[str] = "exact"
+
+    def __post_init__(self):
+        if isinstance(self.samples_per_period, bool) or not isinstance(self.samples_per_period, int):
+            raise TypeError(f"`samples_per_period` must be an int, got {self.samples_per_period!r}")
+        if self.samples_per_period < 8:
+            raise ValueError(f"`samples_per_period` must be at least 8, got {self.samples_per_period}")
+        if isinstance(self.max_events, bool) or not isinstance(self.max_events, int):
+            raise TypeError(f"`max_events` must be an int, got {self.max_events!r}")
+        if self.max_events < 1:
+            raise ValueError(f"`max_events` must be positive, got {self.max_events}")
+        floor = _validate.positive("extrema_floor", self.extrema_floor)
+        if floor >= 1.0:
+            raise ValueError(f"`extrema_floor` must be below 1, got {floor}")
+
+    def integrate(self, model, t_end: float, output_times=None, modes=None) -> TimeResponse:
+        """Integrate `model` from release to `t_end`.
+
+        Called by :func:`jointdyn.simulate.simulate`, which validates the
+        arguments; see there.
+        """
+        return _ExactRun(self, model, t_end, output_times, modes).run()
+
+
+def _taylor_sign(terms, tolerance, ratio):
+    """Sign of ``sum_k T_k eps^k`` for small ``eps > 0``, ignoring round-off.
+
+    Parameters
+    ----------
+    terms : ndarray, shape (n, K)
+        Scaled Taylor terms ``f^(k) tau^k / k!``.
+    tolerance : ndarray, shape (n,)
+        Absolute round-off level of the terms.
+    ratio : float
+        Time uncertainty over ``tau`` (root location error): term ``k`` is
+        round-off if below ``tolerance + sum_{m>k} |T_m| ratio^(m-k)``.
+
+    Returns
+    -------
+    ndarray of int
+        +1, -1, or 0 if every term is round-off.
+    """
+    n, orders = terms.shape
+    signs = np.zeros(n, dtype=int)
+    open_ = np.ones(n, dtype=bool)
+    magnitude = np.abs(terms)
+    for k in range(orders):
+        threshold = tolerance.copy()
+        for m in range(k + 1, orders):
+            threshold = threshold + magnitude[:, m] * ratio ** (m - k)
+        hit = open_ & (magnitude[:, k] > threshold)
+        signs[hit] = np.sign(terms[hit, k]).astype(int)
+        open_ &= ~hit
+    return signs
+
+
+class _ExactRun:
+    """One integration: state, cache and collected output."""
+
+    def __init__(self, method: Exact, model, t_end, output_times, modes):
+        self.method = method
+        self.model = model
+        self.original = model.structure
+        self.t_end = float(t_end)
+        self.n_dof = self.original.n_dof
+        self._reduce(model)
+        structure = self.structure  # internal coordinates (see _reduce)
+        self.joints = _phase.jenkins_arrays(structure)
+        self.n = structure.n_dof
+        self.nj = self.joints.n_joints
+        self.modes = None if modes is None else np.asarray(modes, dtype=float)
+        n_modes = 0 if self.modes is None else self.modes.shape[1]
+        self.n_signals = self.n_dof + n_modes
+        blocks = [self.original.connections.reshape(self.nj, self.n_dof), np.eye(self.n_dof)]
+        if self.modes is not None:
+            blocks.append(self.modes.T @ self.original.mass)
+        physical_rows = np.vstack(blocks)  # L: stretches, DOFs, modal coordinates
+        self.rows = physical_rows @ self.basis  # acting on internal coordinates
+        self.row_offset = physical_rows @ self.offset  # constant part of L x (zero for stretches)
+        self.n_rows = self.rows.shape[0]
+        self.row_norm = np.sum(np.abs(self.rows), axis=1)
+        mass = structure.mass
+        self.mass_factor = np.linalg.cholesky(mass)
+        self.inverse_mass = scipy.linalg.cho_solve((self.mass_factor, True), np.eye(self.n))
+        self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
+        self.cache = {}
+        self.n_factorizations = 0
+        self.n_fallback_phases = 0
+        stuck = structure.stuck_stiffness() if self.nj else structure.stiffness
+        squares = scipy.linalg.eigvalsh(stuck, mass)
+        top = float(np.max(squares))
+        if top > 0:
+            omega = math.sqrt(top)
+        else:
+            rates = np.abs(scipy.linalg.eigvals(structure.damping, mass))
+            omega = float(np.max(rates)) if np.max(rates) > 0 else 1.0
+        self.omega_ref = omega
+        self.tau_ref = 1.0 / omega
+        # displacement scale of the motion (round-off levels, extrema floor)
+        self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
+        self.amplitude_ref = self.x_ref
+        self.equilibrium = _phase.StuckEquilibrium(structure, self.joints)
+
+    def _reduce(self, model):
+        """Remove the motions that nothing acts on.
+
+        Directions ``u`` with ``K u = C u = 0`` and ``b_j @ u = 0`` for every
+        joint (undamped rigid-body modes that the joints cannot load) are
+        decoupled: ``u^T M x'' = 0``, so with zero initial velocity their
+        mass-weighted coordinate keeps its initial value. Writing
+        ``x = offset + Q eta`` with ``Q`` spanning the mass-orthogonal
+        complement leaves a structure without such modes, whose phases are
+        not defective. (Otherwise every phase of a free-free structure would
+        need the matrix-exponential path.)
+        """
+        structure = self.original
+        n = structure.n_dof
+        x0 = np.array(model.initial_displacement, dtype=float)
+        blocks = [
+            block / np.max(np.abs(block))
+            for block in (structure.stiffness, structure.damping, structure.connections.reshape(-1, n))
+            if block.size and np.any(block)
+        ]
+        free = scipy.linalg.null_space(np.vstack(blocks), rcond=1e-12) if blocks else np.eye(n)
+        if free.shape[1] == 0 or free.shape[1] == n:
+            self.basis = np.eye(n)
+            self.offset = np.zeros(n)
+            self.structure = structure
+            self.x0 = x0
+            return
+        mass = structure.mass
+        basis = scipy.linalg.null_space(free.T @ mass)
+        reduced_mass = basis.T @ mass @ basis
+        eta0 = np.linalg.solve(reduced_mass, basis.T @ mass @ x0)
+        self.basis = basis
+        self.offset = x0 - basis @ eta0
+
+        def sym(matrix):
+            return 0.5 * (matrix + matrix.T)
+
+        self.structure = Structure(
+            mass=sym(reduced_mass),
+            stiffness=sym(basis.T @ structure.stiffness @ basis),
+            damping=sym(basis.T @ structure.damping @ basis),
+            joints=structure.joints,
+            connections=structure.connections.reshape(-1, n) @ basis,
+            name=structure.name,
+        )
+        self.x0 = eta0
+
+    # -- linear systems ----------------------------------------------------
+    def _propagator(self, pattern):
+        key = tuple(bool(s == 0) for s in pattern)
+        prop = self.cache.get(key)
+        if prop is None:
+            stiffness, _ = _phase.pattern_matrices(self.structure, self.joints, pattern, np.zeros(self.nj))
+            prop = _phase.make_propagator(self.mass_factor, self.structure.damping, stiffness, self.rows)
+            self.cache[key] = prop
+            self.n_factorizations += 1
+        return prop
+
+    # -- local analysis at a switch ---------------------------------------
+    def _velocity_derivatives(self, x, v, pattern, sliders):
+        """``v, a, a', a''`` under `pattern`, shape (4, n), and the pattern force."""
+        stiffness, force = _phase.pattern_matrices(self.structure, self.joints, pattern, sliders)
+        damping = self.structure.damping
+        out = np.empty((_TAYLOR_ORDERS, self.n))
+        out[0] = v
+        out[1] = self.inverse_mass @ (force - stiffness @ x - damping @ v)
+        out[2] = self.inverse_mass @ (-stiffness @ v - damping @ out[1])
+        out[3] = self.inverse_mass @ (-stiffness @ out[1] - damping @ out[2])
+        return out, force
+
+    def _scales(self, t, x, v, condition):
+        """Round-off scale of velocity-type quantities, and the time ratio."""
+        velocity_scale = float(np.max(np.abs(v), initial=0.0)) + self.omega_ref * (
+            float(np.max(np.abs(x), initial=0.0)) + self.x_ref
+        )
+        noise = 1e3 * EPS * max(condition, 1.0) * velocity_scale
+        ratio = 16.0 * EPS * max(abs(t) / self.tau_ref, 1.0)
+        return noise, ratio
+
+    def _force_noise(self, x, sliders, condition):
+        """Round-off level of the joint forces ``k_j (b_j @ x - y_j)`` (force)."""
+        joints = self.joints
+        return 1e3 * EPS * max(condition, 1.0) * (
+            joints.slip_force + joints.stiffness * (np.abs(joints.connections) @ np.abs(x) + np.abs(sliders))
+        )
+
+    def _taylor_terms(self, derivatives, rows):
+        """Scaled Taylor terms of ``rows @ v`` (rows shape (m, n)) -> (m, 4)."""
+        factors = np.array([self.tau_ref**k / math.factorial(k) for k in range(_TAYLOR_ORDERS)])
+        return (rows @ derivatives.T) * factors[None, :]
+
+    def _choose_pattern(self, t, x, v, sliders, condition):
+        """Consistent stick/slip pattern at a switch (see :class:`Exact`)."""
+        joints = self.joints
+        nj = self.nj
+        if nj == 0:
+            return np.zeros(0, dtype=int)
+        force = joints.forces(x, sliders)
+        sigma = np.where(force >= 0.0, 1, -1)
+        noise, ratio = self._scales(t, x, v, condition)
+        # at the slip limit?  phi = muN - sigma f, with its Taylor terms
+        b = joints.connections
+        derivatives, _ = self._velocity_derivatives(x, v, np.zeros(nj, dtype=int), sliders)
+        rate_terms = self._taylor_terms(derivatives, b)  # b @ v^(k) tau^k / k!
+        phi0 = joints.slip_force - sigma * force
+        # phi^(m+1) tau^(m+1) / (m+1)! = -sigma k_j (b @ v^(m)) tau^(m+1) / (m+1)!
+        factors = (self.tau_ref / np.arange(1, 4))[None, :]
+        phi_terms = -(sigma * joints.stiffness)[:, None] * rate_terms[:, :3] * factors
+        force_noise = self._force_noise(x, sliders, condition)
+        threshold = force_noise + np.sum(np.abs(phi_terms) * ratio ** np.arange(1, 4)[None, :], axis=1)
+        overshoot = phi0 < -np.maximum(threshold, 1e-8 * joints.slip_force)
+        if np.any(overshoot):
+            j = int(np.flatnonzero(overshoot)[0])
+            raise RuntimeError(
+                f"exact integration: joint '{self.original.joints[j].name}' exceeds its slip force by "
+                f"{-phi0[j]:.3g} at t = {t:.17g} (a slip event was missed; increase `samples_per_period`)"
+            )
+        at_limit = phi0 <= threshold
+        pattern = np.zeros(nj, dtype=int)
+        if not np.any(at_limit):
+            return pattern
+        tolerance = noise * np.sum(np.abs(b[at_limit]), axis=1)
+        seen = set()
+        for _ in range(nj + 3):
+            derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders)
+            terms = sigma[at_limit, None] * self._taylor_terms(derivatives, b[at_limit])
+            signs = _taylor_sign(terms, tolerance, ratio)
+            new = np.zeros(nj, dtype=int)
+            new[np.flatnonzero(at_limit)[signs > 0]] = sigma[at_limit][signs > 0]
+            if np.array_equal(new, pattern):
+                return pattern
+            key = new.tobytes()
+            if key in seen:
+                break
+            seen.add(key)
+            pattern = new
+        names = [self.original.joints[j].name for j in np.flatnonzero(at_limit)]
+        raise RuntimeError(
+            f"exact integration: no consistent stick/slip pattern for joints {names} at t = {t:.17g}"
+        )
+
+    def _signal_signs(self, t, x, v, pattern, sliders, condition):
+        """Signs of the extremum signals (DOF and modal velocities) just after `t`."""
+        derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders)
+        rows = self.rows[self.nj :]
+        terms = self._taylor_terms(derivatives, rows)
+        noise, ratio = self._scales(t, x, v, condition)
+        return _taylor_sign(terms, noise * self.row_norm[self.nj :], ratio)
+
+    # -- the run -------------------------------------------------------------
+    def run(self) -> TimeResponse:
+        start_clock = time.perf_counter()
+        structure = self.structure
+        joints = self.joints
+        nj = self.nj
+        x = np.array(self.x0, dtype=float)
+        v = np.zeros(self.n)
+        sliders = structure.release_sliders(x) if nj else np.zeros(0)
+        initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
+        self.ext_times = [[] for _ in range(self.n_signals)]
+        self.ext_values = [[] for _ in range(self.n_signals)]
+        self.history = [] if self.output_times is not None else None
+        events = []
+        viscous = 0.0
+        friction = 0.0
+        t = 0.0
+        condition = 1.0
+        pattern = self._choose_pattern(t, x, v, sliders, condition)
+        for j in np.flatnonzero(pattern):
+            events.append(JointEvent(0.0, int(j), "slip", int(pattern[j])))
+        carry = self._signal_signs(t, x, v, pattern, sliders, condition)
+        rest_position = None
+        n_phases = 0
+        stalled = 0
+        while True:
+            n_phases += 1
+            if n_phases > self.method.max_events:
+                raise RuntimeError(
+                    f"exact integration exceeded max_events = {self.method.max_events} phases at "
+                    f"t = {t:.17g} of t_end = {self.t_end}"
+                )
+            prop = self._propagator(pattern)
+            if prop.kind == "expm":
+                self.n_fallback_phases += 1
+            _, force = _phase.pattern_matrices(structure, joints, pattern, sliders)
+            phase = prop.start(x, v, force)
+            certified = None
+            if not np.any(pattern):
+                certified = self.equilibrium.certify(x, v, sliders)
+            tau, certified, carry = self._search(prop, phase, t, pattern, sliders, carry, certified, x, v)
+            x1, v1 = prop.state(phase, tau)
+            viscous += prop.viscous(phase, tau)
+            slipping = np.flatnonzero(pattern)
+            if slipping.size:
+                b = joints.connections[slipping]
+                friction += float(np.sum(joints.slip_force[slipping] * np.abs(b @ x1 - b @ x)))
+                sliders = sliders.copy()
+                x_crit = joints.slip_force[slipping] / joints.stiffness[slipping]
+                sliders[slipping] = b @ x1 - pattern[slipping] * x_crit
+            reached_end = tau >= self.t_end - t
+            self._store_history(prop, phase, t, tau, final=reached_end)
+            t_next = self.t_end if reached_end else t + tau
+            stalled = stalled + 1 if t_next <= t + 4 * EPS * abs(t) else 0
+            if stalled > 50:
+                raise RuntimeError(f"exact integration makes no progress at t = {t:.17g}")
+            t, x, v = t_next, x1, v1
+            condition = prop.condition
+            if t >= self.t_end:
+                rest_position = certified
+                break
+            new = self._choose_pattern(t, x, v, sliders, condition)
+            for j in np.flatnonzero(new != pattern):
+                if pattern[j] != 0:
+                    events.append(JointEvent(t, int(j), "stick", 0))
+                if new[j] != 0:
+                    events.append(JointEvent(t, int(j), "slip", int(new[j])))
+            pattern = new
+            signs = self._signal_signs(t, x, v, pattern, sliders, condition)
+            flipped = np.flatnonzero((signs != 0) & (carry != 0) & (signs != carry))
+            if flipped.size:
+                values = self.rows[self.nj + flipped] @ x + self.row_offset[self.nj + flipped]
+                for i, value in zip(flipped, values):
+                    self.ext_times[i].append(t)
+                    self.ext_values[i].append(float(value))
+            carry = np.where(signs != 0, signs, carry)
+        remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
+        energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
+        extrema = tuple(self._extrema(i) for i in range(self.n_dof))
+        modal = None
+        if self.modes is not None:
+            modal = tuple(self._extrema(i) for i in range(self.n_dof, self.n_signals))
+        time_, displacement, velocity = self._history_arrays()
+        if rest_position is not None:
+            rest_position = self.offset + self.basis @ rest_position
+            rest_position.setflags(write=False)
+        final_sliders = np.array(sliders, dtype=float)
+        final_sliders.setflags(write=False)
+        result = TimeResponse(
+            method=self.method.name,
+            dof_names=self.original.dof_names,
+            t_end=self.t_end,
+            extrema=extrema,
+            events=tuple(events),
+            rest_position=rest_position,
+            final_sliders=final_sliders,
+            energy=energy,
+            time=time_,
+            displacement=displacement,
+            velocity=velocity,
+            modal_extrema=modal,
+            n_steps=n_phases,
+            wall_time_s=time.perf_counter() - start_clock,
+            diagnostics={
+                "n_factorizations": self.n_factorizations,
+                "n_patterns": len(self.cache),
+                "n_fallback_phases": self.n_fallback_phases,
+            },
+        )
+        return result
+
+    def _extrema(self, i) -> Extrema:
+        times = np.array(self.ext_times[i], dtype=float)
+        values = np.array(self.ext_values[i], dtype=float)
+        order = np.argsort(times, kind="stable")
+        times, values = times[order], values[order]
+        times.setflags(write=False)
+        values.setflags(write=False)
+        return Extrema(times=times, values=values)
+
+    def _store_history(self, prop, phase, t0, tau, final):
+        if self.history is None:
+            return
+        out = self.output_times
+        lo = np.searchsorted(out, t0, side="left")
+        hi = np.searchsorted(out, t0 + tau, side="right" if final else "left")
+        if hi <= lo:
+            return
+        local = np.clip(out[lo:hi] - t0, 0.0, tau)
+        x, v = prop.states(phase, local)
+        self.history.append((lo, hi, self.offset[:, None] + self.basis @ x, self.basis @ v))
+
+    def _history_arrays(self):
+        if self.history is None:
+            return None, None, None
+        out = self.output_times
+        displacement = np.full((self.n_dof, out.size), np.nan)
+        velocity = np.full((self.n_dof, out.size), np.nan)
+        for lo, hi, x, v in self.history:
+            displacement[:, lo:hi] = x
+            velocity[:, lo:hi] = v
+        for array in (out, displacement, velocity):
+            array.setflags(write=False)
+        return out, displacement, velocity
+
+    # -- sampling and root finding -----------------------------------------
+    def _grid(self, prop, tau_max):
+        """Blocks of phase-local sample times, the last one ending at `tau_max`."""
+        big_n = self.method.samples_per_period
+        two_pi = 2.0 * math.pi
+        rate = prop.max_rate if prop.max_rate > 0 else self.omega_ref
+        h_osc = two_pi / (big_n * prop.max_frequency) if prop.max_frequency > 0 else math.inf
+        h = min(h_osc, two_pi / (big_n * rate))
+        growth = two_pi / big_n
+        geometric = []
+        t = 0.0
+        while h < h_osc and t < tau_max and len(geometric) < 10_000:
+            t = t + h
+            geometric.append(min(t, tau_max))
+            h = min(h_osc, max(h, growth * t))
+        block = 2 * big_n
+        if geometric:
+            g = np.array(geometric)
+            for i in range(0, len(g), block):
+                yield g[i : i + block]
+            t = g[-1]
+        if t >= tau_max:
+            return
+        base = t
+        k = 0
+        while True:
+            times = base + h_osc * np.arange(k + 1, k + block + 1)
+            if times[-1] >= tau_max:
+                times = times[times < tau_max]
+                yield np.append(times, tau_max)
+                return
+            yield times
+            k += block
+            block = min(2 * block, 4096)
+
+    def _search(self, prop, phase, t0, pattern, sliders, carry, certified, x0, v0):
+        """Find the end of the phase starting at `t0`; record the extrema in it.
+
+        Returns ``(tau_end, certified, carry)``: the phase length, the rest
+        position if the no-slip certificate holds, the extremum signs at the end.
+        """
+        joints = self.joints
+        nj = self.nj
+        n_rows = self.n_rows
+        tau_max = self.t_end - t0
+        noise, ratio = self._scales(t0, x0, v0, prop.condition)
+        # -- switch functions: value = alpha * obs[idx] + beta ---------------
+        stuck = np.flatnonzero(pattern == 0)
+        slip = np.flatnonzero(pattern != 0)
+        sw_row = np.concatenate([stuck, stuck, slip]).astype(int)
+        sw_order = np.concatenate([np.zeros(2 * stuck.size, dtype=int), np.ones(slip.size, dtype=int)])
+        kd = joints.stiffness
+        sw_alpha = np.concatenate([-kd[stuck], kd[stuck], pattern[slip].astype(float)])
+        sw_beta = np.concatenate(
+            [
+                joints.slip_force[stuck] + kd[stuck] * sliders[stuck],
+                joints.slip_force[stuck] - kd[stuck] * sliders[stuck],
+                np.zeros(slip.size),
+            ]
+        )
+        # observation stack: [order 0 of stretch rows; order 1 all rows; order 2 all rows]
+        sw_val = np.where(sw_order == 0, sw_row, nj + sw_row)
+        sw_der = np.where(sw_order == 0, nj + sw_row, nj + n_rows + sw_row)
+        ex_row = nj + np.arange(self.n_signals)
+        ex_val = nj + ex_row
+        ex_der = nj + n_rows + ex_row
+        ex_noise = noise * self.row_norm[ex_row]
+        sw_noise = np.concatenate(
+            [
+                np.tile(self._force_noise(x0, sliders, prop.condition)[stuck], 2),
+                noise * self.row_norm[slip],
+            ]
+        )
+        requests = [(0, slice(0, nj)), (1, slice(None)), (2, slice(None))]
+
+        def observe(times):
+            return np.vstack(prop.observe_many(phase, times, requests))
+
+        first = observe(np.array([0.0]))
+        prev_t = 0.0
+        prev_sw = sw_alpha * first[sw_val, 0] + sw_beta
+        prev_swd = sw_alpha * first[sw_der, 0]
+        # Functions at zero when the phase starts (the switch that just
+        # happened): the pattern choice made them increase, so treat them as
+        # positive with a positive slope.
+        start_ambiguous = prev_sw <= sw_noise + np.abs(prev_swd) * ratio * self.tau_ref
+        prev_sw = np.where(start_ambiguous, np.inf, prev_sw)
+        prev_swd = np.where(start_ambiguous, np.abs(prev_swd), prev_swd)
+        prev_ex = carry.astype(float)  # sign at t0+ (0: unknown)
+        prev_exd = first[ex_der, 0]
+        prev_ex_mag = np.abs(first[ex_val, 0])
+        ex_sign = carry.copy()
+        switches_on = certified is None
+        extrema_on = True
+        all_stuck = not np.any(pattern)
+        check_certificate = (
+            switches_on and all_stuck and self.equilibrium.available and bool(np.any(self.structure.damping))
+        )
+        for times in self._grid(prop, tau_max):
+            obs = observe(times)
+            stop_tau = None
+            stop_interval = None
+            if switches_on and sw_row.size:
+                values = sw_alpha[:, None] * obs[sw_val] + sw_beta[:, None]
+                derivs = sw_alpha[:, None] * obs[sw_der]
+                left_v = np.column_stack([prev_sw, values[:, :-1]])
+                left_d = np.column_stack([prev_swd, derivs[:, :-1]])
+                left_t = np.concatenate([[prev_t], times[:-1]])
+                cross = (left_v > 0) & (values <= 0)
+                tangent = (left_v > 0) & (values > 0) & (left_d < 0) & (derivs > 0)
+                tangent[:, 0] &= ~start_ambiguous
+                found = self._first_switch(
+                    prop, phase, t0, cross, tangent, left_t, times, left_v, values, left_d, derivs,
+                    sw_row, sw_order, sw_alpha, sw_beta, start_ambiguous, prev_t,
+                )
+                if found is not None:
+                    stop_tau, stop_interval = found
+            if stop_tau is not None:
+                end_obs = observe(np.array([stop_tau]))
+                cut = stop_interval
+                times_ex = np.append(times[:cut], stop_tau)
+                obs_ex = np.column_stack([obs[:, :cut], end_obs])
+                end_value = end_obs[ex_val, 0]
+                end_slope = end_obs[ex_der, 0]
+                ambiguous_end = np.abs(end_value) <= ex_noise + np.abs(end_slope) * 16 * EPS * max(
+                    t0 + stop_tau, self.tau_ref
+                )
+            else:
+                times_ex, obs_ex = times, obs
+                ambiguous_end = None
+            if extrema_on:
+                ex_sign, prev_ex, prev_exd, prev_ex_mag = self._extrema_block(
+                    prop, phase, t0, prev_t, prev_ex, prev_exd, prev_ex_mag, times_ex, obs_ex,
+                    ex_row, ex_val, ex_der, ex_noise, ambiguous_end,
+                )
+            if stop_tau is not None:
+                return stop_tau, None, ex_sign
+            prev_t = times[-1]
+            if switches_on and sw_row.size:
+                prev_sw = values[:, -1]
+                prev_swd = derivs[:, -1]
+                start_ambiguous = np.zeros_like(start_ambiguous)
+            tau_b = times[-1]
+            if tau_b >= tau_max:
+                break
+            if check_certificate:
+                xb, vb = prop.state(phase, tau_b)
+                certified = self.equilibrium.certify(xb, vb, sliders)
+                if certified is not None:
+                    switches_on = False
+                    check_certificate = False
+            if not switches_on and extrema_on and certified is not None:
+                if prop.decay_bound(phase, tau_b) < self.method.extrema_floor * self.amplitude_ref:
+                    extrema_on = False
+                    break
+        return tau_max, certified, ex_sign
+
+    def _first_switch(
+        self, prop, phase, t0, cross, tangent, left_t, right_t, left_v, right_v, left_d, right_d,
+        sw_row, sw_order, sw_alpha, sw_beta, start_ambiguous, prev_t,
+    ):
+        """Earliest switch in the block, or None: ``(tau, interval index)``.
+
+        `cross` marks sign changes between samples, `tangent` local minima of
+        a positive function (derivative from negative to positive). All local
+        minima of the block are refined at once (vectorised Newton on the
+        derivative); those at or below zero become brackets. The crossings of
+        the earliest interval are then located with ``brentq``.
+        """
+        cross = cross.copy()
+        right_end = np.broadcast_to(right_t, cross.shape).copy()
+        tangent = tangent & ~cross
+        funcs = intervals = np.zeros(0, dtype=int)
+        if np.any(tangent):
+            funcs, intervals = np.nonzero(tangent)
+            # Prefilter: the cubic Hermite interpolant through the end values
+            # and slopes estimates the minimum, with an error below
+            # h^4 max|f^(4)| / 384 ~ (h rate)^2 |h f'(b) - h f'(a)| / 384.
+            # Only minima that may reach zero are refined.
+            width = right_t[intervals] - left_t[intervals]
+            fa, fb = left_v[funcs, intervals], right_v[funcs, intervals]
+            da, db = left_d[funcs, intervals] * width, right_d[funcs, intervals] * width
+            sigma = np.linspace(0.05, 0.95, 19)[:, None]
+            estimate = np.min(
+                (2 * sigma**3 - 3 * sigma**2 + 1) * fa
+                + (sigma**3 - 2 * sigma**2 + sigma) * da
+                + (-2 * sigma**3 + 3 * sigma**2) * fb
+                + (sigma**3 - sigma**2) * db,
+                axis=0,
+            )
+            rate = max(prop.max_rate, self.omega_ref)
+            error = 10.0 * (width * rate) ** 2 * np.abs(db - da) / 384.0
+            keep = estimate <= 0.5 * np.minimum(fa, fb) + error
+            funcs, intervals = funcs[keep], intervals[keep]
+        if funcs.size:
+            rows = sw_row[funcs]
+            orders = sw_order[funcs]
+            alpha = sw_alpha[funcs]
+
+            def evaluate(t, index):
+                out = np.empty((2, index.size))
+                for order in (0, 1):
+                    pick = orders[index] == order
+                    if np.any(pick):
+                        d1, d2 = prop.observe_pairs(phase, t[pick], (order + 1, order + 2), rows[index][pick])
+                        out[0, pick], out[1, pick] = d1, d2
+                return out[0] * alpha[index], out[1] * alpha[index]
+
+            t_min = _phase.refine_roots(
+                evaluate, left_t[intervals], right_t[intervals],
+                left_d[funcs, intervals], right_d[funcs, intervals],
+                4 * EPS * (t0 + right_t[intervals]) + 1e-300,
+            )
+            minimum = np.empty(funcs.size)
+            for order in (0, 1):
+                pick = orders == order
+                if np.any(pick):
+                    minimum[pick] = alpha[pick] * prop.observe_pairs(phase, t_min[pick], order, rows[pick])
+            minimum += sw_beta[funcs]
+            dip = minimum <= 0.0
+            cross[funcs[dip], intervals[dip]] = True
+            right_end[funcs[dip], intervals[dip]] = t_min[dip]
+        if not np.any(cross):
+            return None
+        interval = int(np.flatnonzero(np.any(cross, axis=0))[0])
+
+        def fun(k):
+            row, order, alpha, beta = int(sw_row[k]), int(sw_order[k]), sw_alpha[k], sw_beta[k]
+            return lambda tau: alpha * prop.observe_scalar(phase, tau, order, row) + beta
+
+        best = math.inf
+        for k in np.flatnonzero(cross[:, interval]):
+            f = fun(k)
+            a, b = left_t[interval], right_end[k, interval]
+            if interval == 0 and a == prev_t and start_ambiguous[k]:
+                a = self._positive_left(f, a, b)
+                if a is None:
+                    continue
+            fa, fb = f(a), f(b)
+            if fa <= 0:  # round-off at the left end: the switch is immediate
+                root = a
+            elif fb > 0:
+                continue
+            else:
+                root = scipy.optimize.brentq(f, a, b, xtol=4 * EPS * (t0 + b) + 1e-300, rtol=4 * EPS)
+            best = min(best, root)
+        if best < math.inf:
+            return best, interval
+        return None
+
+    @staticmethod
+    def _positive_left(f, a, b):
+        """A point in ``(a, b)`` where ``f > 0``, scanning from `a` geometrically."""
+        width = b - a
+        for k in range(60, 0, -1):
+            point = a + width * 2.0**-k
+            if f(point) > 0:
+                return point
+        return None
+
+    def _extrema_block(
+        self, prop, phase, t0, prev_t, prev_sign, prev_der, prev_mag, times, obs,
+        ex_row, ex_val, ex_der, ex_noise, ambiguous_end,
+    ):
+        """Locate the extrema in one block; returns the updated left-state."""
+        values = obs[ex_val]
+        derivs = obs[ex_der]
+        signs = np.where(values > 0, 1.0, -1.0)
+        if ambiguous_end is not None:
+            # the phase ends at the last column: keep the previous sign if the value is round-off
+            last_left = signs[:, -2] if values.shape[1] > 1 else prev_sign
+            signs[:, -1] = np.where(ambiguous_end, np.where(last_left != 0, last_left, signs[:, -1]), signs[:, -1])
+        left_sign = np.column_stack([prev_sign, signs[:, :-1]])
+        left_der = np.column_stack([prev_der, derivs[:, :-1]])
+        left_mag = np.column_stack([prev_mag, np.abs(values[:, :-1])])
+        left_t = np.concatenate([[prev_t], times[:-1]])
+        magnitude = np.maximum(left_mag, np.abs(values))
+        loud = magnitude > ex_noise[:, None]
+        change = (left_sign != 0) & (left_sign != signs) & loud
+        # a pair of roots inside one interval: |v| decreases then increases
+        tangent = (left_sign == signs) & (left_sign * left_der < 0) & (signs * derivs > 0) & loud
+        if ambiguous_end is not None:
+            change[:, -1] &= ~ambiguous_end
+        signal_idx, interval_idx = np.nonzero(change)
+        a = left_t[interval_idx]
+        b = times[interval_idx]
+        if np.any(tangent):
+            ts, ti = np.nonzero(tangent)
+            t_min = self._refine(
+                prop, phase, t0, ex_row[ts], left_t[ti], times[ti], left_der[ts, ti], derivs[ts, ti], 2
+            )
+            v_min = prop.observe_pairs(phase, t_min, 1, ex_row[ts])
+            split = (np.sign(v_min) != left_sign[ts, ti]) & (np.abs(v_min) > ex_noise[ts])
+            if np.any(split):
+                ts, ti, tm = ts[split], ti[split], t_min[split]
+                signal_idx = np.concatenate([signal_idx, ts, ts])
+                a = np.concatenate([a, left_t[ti], tm])
+                b = np.concatenate([b, tm, times[ti]])
+        if signal_idx.size:
+            fa = prop.observe_pairs(phase, a, 1, ex_row[signal_idx])
+            fb = prop.observe_pairs(phase, b, 1, ex_row[signal_idx])
+            # round-off at an ambiguous start: use the known sign
+            bad = fa * fb > 0
+            for k in np.flatnonzero(bad):
+                # only at an ambiguous start (value at t0 is round-off): scan for a point with the known sign
+                want = -np.sign(fb[k])
+                row = int(ex_row[signal_idx[k]])
+                for power in range(60, 0, -1):
+                    point = a[k] + (b[k] - a[k]) * 2.0**-power
+                    value = prop.observe_scalar(phase, point, 1, row)
+                    if np.sign(value) == want:
+                        a[k], fa[k] = point, value
+                        break
+            keep = fa * fb <= 0
+            signal_idx, a, b, fa, fb = signal_idx[keep], a[keep], b[keep], fa[keep], fb[keep]
+            roots = self._refine(prop, phase, t0, ex_row[signal_idx], a, b, fa, fb, 1)
+            root_values = prop.observe_pairs(phase, roots, 0, ex_row[signal_idx]) + self.row_offset[ex_row[signal_idx]]
+            for i, tau, value in zip(signal_idx, roots, root_values):
+                self.ext_times[i].append(t0 + float(tau))
+                self.ext_values[i].append(float(value))
+        return signs[:, -1], signs[:, -1], derivs[:, -1], np.abs(values[:, -1])
+
+    def _refine(self, prop, phase, t0, rows, a, b, fa, fb, order):
+        """Vectorised roots of the ``order``-th derivative of `rows` in ``[a, b]``."""
+
+        def evaluate(t, index):
+            return prop.observe_pairs(phase, t, (order, order + 1), rows[index])
+
+        return _phase.refine_roots(evaluate, a, b, fa, fb, 4 * EPS * (t0 + np.abs(b)) + 1e-300)

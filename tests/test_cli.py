@@ -1,0 +1,158 @@
+"""The command line end to end: outputs, JSON keys, and one-line refusals with exit code 2."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from jointdyn import cli
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SDF = EXAMPLES / "sdf_eps05.toml"
+TWO_DOF = EXAMPLES / "two_dof.toml"
+
+
+def run(capsys, *args):
+    code = cli.main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_exact_json(tmp_path, capsys):
+    path = tmp_path / "sim.json"
+    plot = tmp_path / "sim.png"
+    code, out, err = run(capsys, "simulate", SDF, "--t-end", "60", "--json", path, "--plot", plot)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert set(data) >= {"method", "dofs", "extrema", "rest_position", "n_events", "energy", "wall_time_s"}
+    assert data["method"] == "exact" and data["dofs"] == ["x1"]
+    extrema = data["extrema"]["x1"]
+    assert len(extrema) > 5 and all(t > 0 for t, _ in extrema)
+    energy = data["energy"]
+    residual = energy["initial"] - energy["remaining"] - energy["viscous"] - energy["friction"]
+    assert abs(residual) < 1e-10 * energy["initial"]
+    assert plot.stat().st_size > 1000
+
+
+def test_simulate_rk4_with_dt(tmp_path, capsys):
+    path = tmp_path / "rk4.json"
+    code, _, err = run(capsys, "simulate", SDF, "--method", "rk4", "--dt", "0.01", "--t-end", "20", "--json", path)
+    assert code == 0, err
+    assert json.loads(path.read_text())["method"] == "rk4"
+
+
+@pytest.mark.parametrize("method", ["half-cycle", "amplitude-averaging"])
+def test_estimate_json(tmp_path, capsys, method):
+    path = tmp_path / "est.json"
+    code, _, err = run(capsys, "estimate", SDF, "--method", method, "--t-end", "60", "--json", path)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert data["method"] == method and len(data["extrema"]["x1"]) > 5
+    if method == "amplitude-averaging":
+        assert set(data) >= {"stiffness", "damping", "omega", "zeta", "B0_star"}
+        assert data["B0_star"]["J1"] == pytest.approx(5.0)
+
+
+def test_optimize_average_damping(tmp_path, capsys):
+    path = tmp_path / "opt.json"
+    code, _, err = run(capsys, "optimize", SDF, "--joint", "J1", "--criterion", "average-damping", "--json", path)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert data["B0_star"] == pytest.approx(3.1626, abs=1e-3)
+    assert data["normal_load"] == pytest.approx(data["slip_force"] / 0.25)
+    assert set(data) >= {"criterion", "joint", "slip_force", "normal_load", "B0_star", "objective"}
+
+
+def test_optimize_range_needs_range(capsys):
+    code, _, err = run(capsys, "optimize", SDF, "--joint", "J1", "--criterion", "range")
+    assert code == 2 and "--range" in err and len(err.strip().splitlines()) == 1
+
+
+def test_compare_prints_a_table(tmp_path, capsys):
+    path = tmp_path / "cmp.json"
+    code, out, err = run(capsys, "compare", SDF, "--t-end", "40", "--json", path)
+    assert code == 0, err
+    for method in ("exact", "rk4", "half-cycle", "amplitude-averaging"):
+        assert method in out
+    rows = json.loads(path.read_text())["rows"]
+    assert {row["method"] for row in rows} >= {"exact", "rk4", "half-cycle", "amplitude-averaging"}
+
+
+BAD_MODELS = {
+    "unknown key": ("[[dof]]\nname='x1'\nmass=1.0\ncolour='red'\n[initial]\ndisplacement={x1=1.0}\n", "unknown key"),
+    "missing field": ("[[dof]]\nname='x1'\n[initial]\ndisplacement={x1=1.0}\n", "missing field `mass`"),
+    "negative mass": ("[[dof]]\nname='x1'\nmass=-1.0\n[initial]\ndisplacement={x1=1.0}\n", "must be positive"),
+    "zero stiffness": ("[[dof]]\nname='x1'\nmass=1.0\n[[spring]]\nbetween=['x1','ground']\nstiffness=0.0\n"
+                       "[initial]\ndisplacement={x1=1.0}\n", "must be positive"),
+    "bad slip force": ("[[dof]]\nname='x1'\nmass=1.0\n[[joint]]\nname='J1'\nbetween=['x1','ground']\nstiffness=1.0\n"
+                       "slip_force=-2.0\n[initial]\ndisplacement={x1=1.0}\n", "`slip_force` must be positive"),
+    "nan": ("[[dof]]\nname='x1'\nmass=nan\n[initial]\ndisplacement={x1=1.0}\n", "must be finite"),
+    "unknown dof": ("[[dof]]\nname='x1'\nmass=1.0\n[initial]\ndisplacement={x7=1.0}\n", "unknown DOF 'x7'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_MODELS))
+def test_bad_models_give_one_line_and_exit_2(tmp_path, capsys, case):
+    text, message = BAD_MODELS[case]
+    model = tmp_path / "bad.toml"
+    model.write_text(text)
+    out_json = tmp_path / "out.json"
+    code, _, err = run(capsys, "simulate", model, "--json", out_json)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and message in err
+    assert "Traceback" not in err
+    assert not out_json.exists()
+
+
+def test_measured_loop_not_closed(tmp_path, capsys):
+    loops = tmp_path / "loops.csv"
+    loops.write_text("amplitude,displacement,force\n1.0,1.0,0.5\n1.0,0.0,0.1\n1.0,-1.0,-0.5\n1.0,0.0,-0.1\n1.0,0.7,0.2\n"
+                     "2.0,2.0,1.0\n2.0,0.0,0.2\n2.0,-2.0,-1.0\n2.0,0.0,-0.2\n2.0,1.0,0.5\n")
+    model = tmp_path / "m.toml"
+    model.write_text("[[dof]]\nname='x1'\nmass=1.0\n[[joint]]\nname='J1'\ntype='measured'\nloops='loops.csv'\n"
+                     "between=['x1','ground']\n[initial]\ndisplacement={x1=1.0}\n")
+    code, _, err = run(capsys, "estimate", model, "--method", "amplitude-averaging")
+    assert code == 2 and "closed" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("args", [
+    ["simulate"],
+    ["simulate", str(SDF), "--method", "euler"],
+    ["simulate", str(SDF), "--t-end", "-3"],
+    ["simulate", str(SDF), "--t-end", "nan"],
+    ["estimate", str(SDF)],
+    ["optimize", str(SDF), "--joint", "J1", "--criterion", "fast"],
+    ["frobnicate"],
+])
+def test_bad_options_give_one_line_and_exit_2(capsys, args):
+    code, _, err = run(capsys, *args)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_missing_model_file(capsys):
+    code, _, err = run(capsys, "simulate", "no/such/model.toml")
+    assert code == 2 and "no such model file" in err
+
+
+def test_measured_joint_refused_by_time_integration(tmp_path, capsys):
+    from jointdyn.joints import jenkins, measured
+
+    joint = jenkins.JenkinsJoint("J", 0.5, 0.5)
+    measured.write_loops_csv(tmp_path / "loops.csv", measured.jenkins_loops(joint, [0.5, 1.0, 2.0, 4.0, 6.0], 400))
+    model = tmp_path / "m.toml"
+    model.write_text("[[dof]]\nname='x1'\nmass=1.0\n[[spring]]\nbetween=['x1','ground']\nstiffness=0.5\n"
+                     "[[joint]]\nname='J1'\ntype='measured'\nloops='loops.csv'\nbetween=['x1','ground']\n"
+                     "[initial]\ndisplacement={x1=5.0}\n")
+    code, _, err = run(capsys, "simulate", model)
+    assert code == 2 and "Jenkins" in err
+    code, _, err = run(capsys, "estimate", model, "--method", "amplitude-averaging", "--t-end", "30")
+    assert code == 0, err
+
+
+def test_console_script_is_installed():
+    script = Path(sys.executable).parent / "jointdyn"
+    assert script.exists(), "the `jointdyn` console script is not installed next to the interpreter"
+    result = subprocess.run([str(script), "--help"], capture_output=True, text=True)
+    assert result.returncode == 0 and "reproduce" in result.stdout
