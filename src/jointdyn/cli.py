@@ -127,7 +127,7 @@ def cmd_estimate(args) -> int:
     elif model.structure.n_dof > 1:
         from jointdyn.estimate.modal import ModalAmplitudeAveraging
 
-        method = ModalAmplitudeAveraging(variant=args.modal_variant or "physical")
+        method = ModalAmplitudeAveraging(variant=args.modal_variant or "appendix")
     else:
         method = AmplitudeAveraging()
     result = estimate(model, t_end, method=method)
