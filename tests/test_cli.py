@@ -156,3 +156,61 @@ def test_console_script_is_installed():
     assert script.exists(), "the `jointdyn` console script is not installed next to the interpreter"
     result = subprocess.run([str(script), "--help"], capture_output=True, text=True)
     assert result.returncode == 0 and "reproduce" in result.stdout
+
+
+@pytest.mark.parametrize("variant", ["appendix", "physical"])
+def test_estimate_multi_dof_modes_json(tmp_path, capsys, variant):
+    path = tmp_path / "modes.json"
+    code, _, err = run(capsys, "estimate", TWO_DOF, "--method", "amplitude-averaging", "--modal-variant", variant,
+                       "--t-end", "50", "--json", path)
+    assert code == 0, err
+    modes = json.loads(path.read_text())["modes"]
+    assert len(modes) == 2 and modes[0]["omega"] < modes[1]["omega"]
+    for mode in modes:
+        assert set(mode) >= {"omega", "zeta", "shape", "modal_initial_displacement", "B0_star", "iterations"}
+        shape = mode["shape"]
+        assert set(shape) == {"x1", "x2"}
+        # mass-normalised with the unit masses of the example
+        assert shape["x1"] ** 2 + shape["x2"] ** 2 == pytest.approx(1.0, rel=1e-12)
+    # x0 = (1, -1): y_i0 = u_i . x0
+    for mode in modes:
+        assert mode["modal_initial_displacement"] == pytest.approx(mode["shape"]["x1"] - mode["shape"]["x2"], rel=1e-9)
+
+
+def test_simulate_with_modes_reports_modal_extrema(tmp_path, capsys):
+    modes = tmp_path / "modes.json"
+    run(capsys, "estimate", TWO_DOF, "--method", "amplitude-averaging", "--t-end", "50", "--json", modes)
+    path = tmp_path / "sim.json"
+    code, _, err = run(capsys, "simulate", TWO_DOF, "--modes", modes, "--t-end", "50", "--json", path)
+    assert code == 0, err
+    modal = json.loads(path.read_text())["modal_extrema"]
+    assert set(modal) == {"0", "1"} and len(modal["1"]) > len(modal["0"]) > 5
+
+
+def test_optimize_multi_dof_mode(tmp_path, capsys):
+    path = tmp_path / "opt.json"
+    code, out, err = run(capsys, "optimize", TWO_DOF, "--mode", "1", "--joints", "J1", "--criterion",
+                         "average-damping", "--json", path)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert data["mode"] == 1 and data["joints"] == ["J1"]
+    assert data["modes"][1]["friction_zeta_after"] >= data["modes"][1]["friction_zeta_before"]
+    assert "mode 1" in out and "mode 2" in out
+
+
+def test_compare_multi_dof(capsys):
+    code, out, err = run(capsys, "compare", TWO_DOF, "--t-end", "40")
+    assert code == 0, err
+    assert "modal-amplitude-averaging (appendix)" in out and "modal-amplitude-averaging (physical)" in out
+
+
+def test_bad_modes_file(tmp_path, capsys):
+    bad = tmp_path / "modes.json"
+    bad.write_text(json.dumps({"modes": [{"shape": {"x1": 1.0}}]}))
+    code, _, err = run(capsys, "simulate", TWO_DOF, "--modes", bad)
+    assert code == 2 and "shape" in err and len(err.strip().splitlines()) == 1
+
+
+def test_half_cycle_refuses_multi_dof_with_a_reason(capsys):
+    code, _, err = run(capsys, "estimate", TWO_DOF, "--method", "half-cycle")
+    assert code == 2 and "single DOF" in err

@@ -110,6 +110,133 @@ def _figure_4(out: Path, sections: list, step):
         f"`B0* = {ratio.b0_star:.3f}` for this `k/k_d = 1`, `c = 0.02`.")
 
 
+TWO_DOF_X0 = (0.0, 4.0)
+TWO_DOF_T_END = 150.0
+MODAL_CASES = (
+    ("two DOF, muN = 0.1, x0 = (0, 4)", lambda: examples.two_dof(0.1, (0.0, 4.0))),
+    ("two DOF, muN = 0.35, x0 = (0, 4)", lambda: examples.two_dof(0.35, (0.0, 4.0))),
+    ("two DOF, muN = 0.1, x0 = (1, -1)", lambda: examples.two_dof(0.1, (1.0, -1.0))),
+    ("two DOF, muN = 0.1, x0 = (3, 3)", lambda: examples.two_dof(0.1, (3.0, 3.0))),
+    ("two DOF, muN = 0.1, x0 = (4, 1)", lambda: examples.two_dof(0.1, (4.0, 1.0))),
+    ("chain 5 DOF / 3 joints, tip-loaded shape", lambda: examples.chain()),
+    ("chain 5 DOF / 3 joints, alternating x0", lambda: examples.chain(initial_displacement=[1, -1, 1, -1, 1])),
+    ("chain 5 DOF / 3 joints, 3x tip-loaded", lambda: examples.chain(initial_displacement=[1.8, 3.6, 5.4, 7.2, 9.0])),
+)
+
+
+def _modal_histories(model, estimates: dict, times):
+    """Exact response and its projection on each estimate's modes, ``y = U^T M x``."""
+    from jointdyn.simulate import simulate
+
+    exact = simulate(model, times[-1], output_times=times)
+    mass = model.structure.mass
+    projected = {label: np.array([mode.shape for mode in est.modes]) @ mass @ exact.displacement
+                 for label, est in estimates.items()}
+    return exact, projected
+
+
+def _figures_6_to_8(out: Path, sections: list, step):
+    from jointdyn.estimate import estimate
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging
+    from jointdyn.plot import figures
+    from jointdyn.simulate import simulate
+
+    times = np.linspace(0.0, TWO_DOF_T_END, 4001)
+    variants = {name: ModalAmplitudeAveraging(variant=name) for name in ("appendix", "physical")}
+    figure_8_cases = {"mode 1": {}, "mode 2": {}}
+    optimum_2 = optimize.optimize_modal(examples.two_dof(0.1, TWO_DOF_X0), ["J1"], mode=1)
+    optimum_1 = optimize.optimize_modal(examples.two_dof(0.1, TWO_DOF_X0), ["J1"], mode=0)
+    mode_rows = []
+    for number, slip_force in ((6, 0.1), (7, 0.35)):
+        model = examples.two_dof(slip_force, TWO_DOF_X0)
+        estimates = {name: estimate(model, TWO_DOF_T_END, method=method) for name, method in variants.items()}
+        exact, projected = _modal_histories(model, estimates, times)
+        fig = figures.figure_modal(f"Fig. {number}: modal response, muN = {slip_force:g}, x0 = {TWO_DOF_X0}",
+                                   times, projected, estimates)
+        figures.save(fig, out / f"figure_{number}.png")
+        for name, est in estimates.items():
+            for mode in est.modes:
+                mode_rows.append((f"{slip_force:g}", name, mode.label, f"{mode.omega:.4f}", f"{mode.zeta:.5f}",
+                                  f"{mode.viscous_zeta:.5f}", f"{mode.modal_initial_displacement:.3f}",
+                                  f"{mode.b0_star['J1']:.3f}", mode.iterations))
+        step()
+    for label, slip_force in (("original", 0.1), ("mode-2 optimum", optimum_2.slip_forces[0]),
+                              ("mode-1 optimum", optimum_1.slip_forces[0])):
+        model = examples.two_dof(float(slip_force), TWO_DOF_X0)
+        est = estimate(model, TWO_DOF_T_END, method=variants["physical"])
+        shapes = np.column_stack([mode.shape for mode in est.modes])
+        response = simulate(model, TWO_DOF_T_END, modes=shapes)
+        for i, key in enumerate(("mode 1", "mode 2")):
+            if label == "mode-1 optimum" and key == "mode 2" or label == "mode-2 optimum" and key == "mode 1":
+                continue
+            figure_8_cases[key][f"{label}, muN = {float(slip_force):.3g}"] = (
+                response.modal_extrema[i], est.modes[i].modal_initial_displacement,
+                (est.envelope_time, est.envelope[i]))
+        step()
+    figures.save(figures.figure_8(figure_8_cases), out / "figure_8.png")
+    forces = optimum_2.slip_forces[0] * np.geomspace(0.4, 2.5, 15)
+    check = optimize.verify_modal(examples.two_dof(0.1, TWO_DOF_X0), "J1", 1, forces, TWO_DOF_T_END)
+    step()
+    sections.append(
+        "## Figs. 6-8: the two-DOF system, modal Amplitude Averaging\n\n"
+        "`m1 = m2 = k1 = k3 = 1`, `k2 = 2`, `c1 = c2 = 0.01` to ground, Jenkins joint between the masses with "
+        f"`k_d = 0.25`. The paper does not print its initial displacements; here `x0 = {TWO_DOF_X0}` "
+        "(released from a quasi-static push). With it, at `muN = 0.1` both modes slip and neither is "
+        "optimally damped (Fig. 6); the modal AA optimum of mode 2's friction damping ratio is at "
+        f"`muN = {optimum_2.slip_forces[0]:.3f}`, close to the paper's 0.35 (Fig. 7), because the optimum puts "
+        f"mode 2's `B0*` at {optimum_2.b0_star_after[1]['J1']:.2f} and `B0*` of mode 2 is "
+        "`|phi_2 y_20| k_d / muN`, so the optimal `muN` is proportional to the mode-2 content of `x0`: "
+        "`x0 = (0, 4)` gives `|y_20| = 3.4`, the amplitude scale of the paper's Figs. 6-7.\n\n"
+        "![Fig. 6](figure_6.png)\n\n![Fig. 7](figure_7.png)\n\n"
+        + _table(mode_rows, ["muN", "variant", "mode", "omega", "zeta", "viscous zeta", "y0", "B0* (J1)",
+                             "iterations"])
+        + "\n\nThe appendix iteration as printed changes only the eigenvalues (its mode shapes are those of "
+        "`K_o`, NOTES.md §3); the physical variant moves the shapes with the amplitude.\n\n"
+        "**Modal optimisation** (physical variant, friction damping ratio of the target mode):\n\n```\n"
+        + optimum_2.summary() + "\n\n" + optimum_1.summary() + "\n```\n\n"
+        f"Exact check of the mode-2 optimum (sweep of {len(forces)} slip forces, friction damping ratio "
+        "measured on the exact modal response from `|y_20|` down to the mode's handover amplitude): exact "
+        f"optimum `muN = {check.best_measured:.3f}`, AA `muN = {check.best_predicted:.3f}`.\n\n"
+        "![Fig. 8](figure_8.png)\n\n"
+        "Fig. 8: exact modal swing amplitudes scaled by `|y0|` (points) and the modal AA envelopes (dashed) "
+        "for the original and the optimised normal loads. Damping one mode optimally detunes the other.")
+
+
+def _modal_accuracy(sections: list, step):
+    from jointdyn.compare import compare
+
+    rows, wins = [], {"appendix": 0, "physical": 0}
+    for name, build in MODAL_CASES:
+        comparison = compare(build(), TWO_DOF_T_END)
+        summary = {}
+        for variant in ("appendix", "physical"):
+            picked = [row for row in comparison.rows if row.method.endswith(f"({variant})")]
+            summary[variant] = (max(row.envelope_error for row in picked),
+                                float(np.mean([row.envelope_rms for row in picked])), picked[0].wall_time_s)
+        exact = next(row for row in comparison.rows if row.method == "exact")
+        rk4 = next(row for row in comparison.rows if row.method == "rk4")
+        better = min(summary, key=lambda v: summary[v][1])
+        physical = comparison.results["modal-amplitude-averaging (physical)"]
+        slipping = [mode.label for mode in physical.modes if max(mode.b0_star.values()) > 1.0]
+        wins[better] += 1
+        rows.append((name, ", ".join(slipping) or "none", f"{summary['appendix'][0]:.3f}", f"{summary['appendix'][1]:.4f}",
+                     f"{summary['physical'][0]:.3f}", f"{summary['physical'][1]:.4f}", better,
+                     f"{exact.wall_time_s * 1e3:.1f}", f"{rk4.wall_time_s * 1e3:.1f}",
+                     f"{summary['physical'][2] * 1e3:.2f}", f"{exact.wall_time_s / summary['physical'][2]:.0f}"))
+        step()
+    sections.append(
+        "## Which modal variant is closer to exact integration\n\n"
+        f"Envelope error of each mode (predicted modal envelope against the exact swing amplitudes of the "
+        f"exact response projected on the variant's own modes, divided by the mass norm of `x0`), t_end = "
+        f"{TWO_DOF_T_END:g}; max over modes and mean over modes of the RMS over swings. Wall times: exact "
+        "event-driven integration, RK4 at its default step (1/200 of the shortest stuck period), and the "
+        "physical modal AA.\n\n"
+        + _table(rows, ["case", "modes that slip (B0* > 1)", "appendix max", "appendix mean rms", "physical max", "physical mean rms",
+                        "closer (mean rms)", "exact [ms]", "RK4 [ms]", "modal AA [ms]", "exact / AA"])
+        + f"\n\nThe physical variant is closer in {wins['physical']} of {len(rows)} cases, the appendix in "
+        f"{wins['appendix']}: neither is uniformly better on these cases.")
+
+
 def reproduce(out: Path, progress: bool = False) -> Path:
     """Write the figures and ``report.md`` into `out`; returns the report's path."""
     from tqdm import tqdm
@@ -118,11 +245,13 @@ def reproduce(out: Path, progress: bool = False) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     sections = []
-    total = len(examples.FIGURE_2_EPS) + len(FIGURE_4_B0_STAR) + 31
+    total = len(examples.FIGURE_2_EPS) + len(FIGURE_4_B0_STAR) + 31 + 6 + len(MODAL_CASES)
     with tqdm(total=total, desc="reproduce", disable=not progress, file=sys.stderr, leave=False) as bar:
         _figure_2(out, sections, bar.update)
         _figure_3(out, sections)
         _figure_4(out, sections, bar.update)
+        _figures_6_to_8(out, sections, bar.update)
+        _modal_accuracy(sections, bar.update)
     header = (
         "# jointdyn reproduction report\n\n"
         "Foelsche, Griffin and Bielak, *Transient Response of Joint-Dominated Space Structures: A New "
