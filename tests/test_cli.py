@@ -211,6 +211,8 @@ def test_bad_modes_file(tmp_path, capsys):
     assert code == 2 and "shape" in err and len(err.strip().splitlines()) == 1
 
 
-def test_half_cycle_refuses_multi_dof_with_a_reason(capsys):
-    code, _, err = run(capsys, "estimate", TWO_DOF, "--method", "half-cycle")
-    assert code == 2 and "single DOF" in err
+def test_half_cycle_multi_dof_is_modal(tmp_path, capsys):
+    path = tmp_path / "hc.json"
+    code, _, err = run(capsys, "estimate", TWO_DOF, "--method", "half-cycle", "--t-end", "50", "--json", path)
+    assert code == 0, err
+    assert set(json.loads(path.read_text())["extrema"]) == {"mode 1", "mode 2"}

@@ -174,3 +174,15 @@ def test_bad_input():
         AmplitudeAveraging(frequency="wrong")
     with pytest.raises(TypeError, match="model"):
         estimate("model.toml", 1.0)
+
+
+def test_modal_half_cycle_of_uncoupled_dofs_is_the_single_dof_half_cycle():
+    # two uncoupled oscillators, the joint on the stiffer one: its mode is that DOF
+    joint = JenkinsJoint("J1", 0.5, 0.5)
+    two = Structure(mass=np.diag([1.0, 2.0]), stiffness=np.diag([0.3, 1.0]), damping=np.diag([0.01, 0.04]),
+                    joints=(joint,), connections=[[0.0, 1.0]], dof_names=("a", "b"))
+    result = estimate(Model(two, [0.0, 4.0]), 60.0, method="half-cycle")
+    single = estimate(Model(Structure.single_dof(2.0, 1.0, 0.04, joint), [4.0]), 60.0, method="half-cycle")
+    # mode 2 (the stiffer one, mass-normalised: y = sqrt(2) b); times identical, values scaled by sqrt(2)
+    np.testing.assert_allclose(result.extrema[1].times, single.extrema[0].times, rtol=1e-12)
+    np.testing.assert_allclose(result.extrema[1].values, np.sqrt(2.0) * single.extrema[0].values, rtol=1e-12)

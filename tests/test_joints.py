@@ -357,3 +357,16 @@ def test_mean_coefficients_of_an_empty_range_are_the_instantaneous_values():
         stiffness, dissipation = mean_coefficients(joint, amplitude, amplitude)
         assert stiffness == pytest.approx(f_c / amplitude, rel=1e-12)
         assert dissipation == pytest.approx(-f_s / amplitude, rel=1e-12, abs=1e-15)
+
+
+def test_scalar_and_array_describing_function_paths_agree():
+    from jointdyn.joints.jenkins import JenkinsJoint
+
+    joint = JenkinsJoint("J", 0.7, 0.3)
+    amplitudes = np.array([0.0, 0.1, joint.x_crit, 0.5, 1.0, 7.0, 1e3])
+    f_c, f_s = joint.fourier_coefficients(amplitudes)
+    for b, c, s in zip(amplitudes, f_c, f_s):
+        c1, s1 = joint.fourier_coefficients(float(b))
+        assert c1 == pytest.approx(c, rel=1e-13, abs=1e-300) and s1 == pytest.approx(s, rel=1e-12, abs=1e-15)
+    with pytest.raises(ValueError, match="amplitude"):
+        joint.fourier_coefficients(-1.0)

@@ -139,12 +139,13 @@ def _swing_envelope(extrema: Extrema, initial: float):
 
 
 def default_methods(model: Model) -> tuple:
-    """Exact, RK4, Half-Cycle and AA for a single DOF; exact, RK4 and both modal AA variants otherwise."""
+    """Exact, RK4, Half-Cycle and AA for a single DOF; exact, RK4, modal Half-Cycle and both modal AA variants otherwise."""
     if model.structure.n_dof == 1:
         return DEFAULT_METHODS
     from jointdyn.estimate.modal import ModalAmplitudeAveraging
 
-    return ("exact", "rk4", ModalAmplitudeAveraging(variant="appendix"), ModalAmplitudeAveraging(variant="physical"))
+    return ("exact", "rk4", "half-cycle", ModalAmplitudeAveraging(variant="appendix"),
+            ModalAmplitudeAveraging(variant="physical"))
 
 
 def method_key(method) -> str:

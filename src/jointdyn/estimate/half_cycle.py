@@ -47,6 +47,30 @@ def instantaneous_properties(structure, amplitude: float) -> dict:
     return {"stiffness": stiffness, "damping": damping, "omega_n": omega_n, "zeta": zeta, "omega_d": omega_d}
 
 
+def _half_cycle_extrema(structure, x0: float, t_end: float, max_extrema: int):
+    """Extrema of Eqs. (14)-(15) for a single-DOF structure released from `x0`."""
+    value = float(x0)
+    t = 0.0
+    times, values = [], []
+    while len(times) < max_extrema:
+        if value == 0.0:
+            break
+        props = instantaneous_properties(structure, abs(value))
+        if props["omega_d"] <= 0.0:
+            break
+        t_next = t + np.pi / props["omega_d"]
+        if t_next > t_end:
+            break
+        zeta = props["zeta"]
+        value = -value * np.exp(-zeta * np.pi / np.sqrt(1.0 - zeta**2))
+        t = t_next
+        times.append(t)
+        values.append(value)
+    else:
+        raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
+    return np.array(times), np.array(values)
+
+
 @dataclass(frozen=True)
 class HalfCycle:
     """Half-Cycle method options.
@@ -55,37 +79,25 @@ class HalfCycle:
     ----------
     max_extrema : int
         Safety limit on the number of predicted extrema.
+    modal_variant : {"appendix", "physical"}
+        For a multi-DOF structure, which modal linearisation supplies the
+        mode shapes (:class:`~jointdyn.estimate.modal.ModalAmplitudeAveraging`);
+        the Half-Cycle steps then run on each modal single-DOF system
+        (unit modal mass, ``k_i = u_i^T K u_i``, ``c_i = u_i^T C u_i``, joints
+        with factors ``phi_ij``) from ``y_i0``.
     """
 
     max_extrema: int = 1_000_000
+    modal_variant: str = "appendix"
     name = "half-cycle"
 
     def estimate(self, model: Model, t_end: float) -> DecayEstimate:
         structure = model.structure
-        _single_dof.require_single_dof(structure, self.name)
+        if structure.n_dof > 1:
+            return self._modal_estimate(model, t_end)
         start = time.perf_counter()
-        value = float(model.initial_displacement[0])
-        t = 0.0
-        times, values = [], []
-        while len(times) < self.max_extrema:
-            if value == 0.0:
-                break
-            props = instantaneous_properties(structure, abs(value))
-            if props["omega_d"] <= 0.0:
-                break
-            t_next = t + np.pi / props["omega_d"]
-            if t_next > t_end:
-                break
-            zeta = props["zeta"]
-            value = -value * np.exp(-zeta * np.pi / np.sqrt(1.0 - zeta**2))
-            t = t_next
-            times.append(t)
-            values.append(value)
-        else:
-            raise RuntimeError(f"half-cycle: more than {self.max_extrema} extrema before t_end = {t_end}")
-        times = np.array(times)
-        values = np.array(values)
         x0 = float(model.initial_displacement[0])
+        times, values = _half_cycle_extrema(structure, x0, t_end, self.max_extrema)
         envelope_time = np.concatenate([[0.0], times])
         envelope = np.abs(np.concatenate([[x0], values]))[np.newaxis, :]
         return DecayEstimate(
@@ -95,5 +107,30 @@ class HalfCycle:
             extrema=(Extrema(times, values),),
             envelope_time=envelope_time,
             envelope=envelope,
+            wall_time_s=time.perf_counter() - start,
+        )
+
+    def _modal_estimate(self, model: Model, t_end: float) -> DecayEstimate:
+        from jointdyn.estimate.modal import ModalAmplitudeAveraging, modal_structure
+
+        start = time.perf_counter()
+        modes = ModalAmplitudeAveraging(variant=self.modal_variant).linearize(model.structure, model.initial_displacement)
+        extrema, polylines = [], []
+        for mode in modes:
+            y0 = float(mode.modal_initial_displacement)
+            times, values = _half_cycle_extrema(modal_structure(model.structure, mode.shape), y0, t_end,
+                                                self.max_extrema)
+            extrema.append(Extrema(times, values))
+            polylines.append((np.concatenate([[0.0], times]), np.abs(np.concatenate([[y0], values]))))
+        envelope_time = np.unique(np.concatenate([line[0] for line in polylines] + [[t_end]]))
+        envelope = np.array([np.interp(envelope_time, t, a) for t, a in polylines])
+        return DecayEstimate(
+            method=self.name,
+            labels=tuple(mode.label for mode in modes),
+            t_end=float(t_end),
+            extrema=tuple(extrema),
+            envelope_time=envelope_time,
+            envelope=envelope,
+            modes=modes,
             wall_time_s=time.perf_counter() - start,
         )

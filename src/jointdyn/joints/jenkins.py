@@ -16,6 +16,7 @@ their averages ``kbar_e*``, ``cbar_e*`` over ``[1, B0*]``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,6 +124,8 @@ class JenkinsJoint:
         in_phase, quadrature : float or ndarray
             ``F_c`` and ``F_s`` (force), shaped like `amplitude`.
         """
+        if isinstance(amplitude, float):  # scalar path (the Half-Cycle loop): plain math, same formulas
+            return self._scalar_coefficients(amplitude)
         b = np.asarray(amplitude, dtype=float)
         if np.any(~np.isfinite(b)) or np.any(b < 0):
             raise ValueError("`amplitude` must be finite and non-negative")
@@ -131,6 +134,17 @@ class JenkinsJoint:
         quadrature = -2.0 * self.slip_force * b_star * damping_star(b_star)
         if in_phase.ndim == 0:
             return float(in_phase), float(quadrature)
+        return in_phase, quadrature
+
+    def _scalar_coefficients(self, amplitude: float) -> tuple[float, float]:
+        if not (math.isfinite(amplitude) and amplitude >= 0.0):
+            raise ValueError("`amplitude` must be finite and non-negative")
+        x_crit = self.x_crit
+        if amplitude <= x_crit:
+            return self.stiffness * amplitude, 0.0
+        theta = math.pi - 2.0 * math.atan(math.sqrt(amplitude / x_crit - 1.0))
+        in_phase = self.stiffness * amplitude * (theta - 0.5 * math.sin(2.0 * theta)) / math.pi
+        quadrature = -4.0 * self.slip_force / math.pi * (1.0 - x_crit / amplitude)
         return in_phase, quadrature
 
     # -- force law for time integration ------------------------------------
