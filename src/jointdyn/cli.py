@@ -236,6 +236,60 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def _log_grid(option: str, values) -> np.ndarray:
+    """``START STOP COUNT`` -> COUNT log-spaced values from START to STOP."""
+    start, stop, count = values
+    for label, text in (("START", start), ("STOP", stop)):
+        try:
+            _positive(text)
+        except argparse.ArgumentTypeError as error:
+            raise ValueError(f"`{option}` {label} {error}") from None
+    try:
+        count = int(count)
+    except ValueError:
+        raise ValueError(f"`{option}` COUNT must be an integer, got {count!r}") from None
+    if count < 1:
+        raise ValueError(f"`{option}` COUNT must be at least 1, got {count}")
+    return np.geomspace(float(start), float(stop), count)
+
+
+def cmd_sweep(args) -> int:
+    import warnings
+
+    from jointdyn import sweep
+
+    model = io.load_model(args.model)
+    grids = {"slip_factors": args.slip_factors, "slip_forces": args.slip_forces, "normal_loads": args.normal_loads}
+    option = {"slip_factors": "--slip-factors", "slip_forces": "--slip-forces", "normal_loads": "--normal-loads"}
+    grids = {kind: _log_grid(option[kind], values) for kind, values in grids.items() if values is not None}
+    if args.scheduler and args.workers is not None:
+        raise ValueError("give `--scheduler` or `--workers`, not both")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"`--workers` must be at least 1, got {args.workers}")
+    if args.max_points is not None and args.max_points < 1:
+        raise ValueError(f"`--max-points` must be at least 1, got {args.max_points}")
+    spec = sweep.SweepSpec(model=model, t_end=args.t_end or 4 * _default_t_end(model), **grids,
+                           amplitude_factors=args.amplitudes, joints=args.joints, modes=tuple(args.mode),
+                           variant=args.modal_variant, method=args.method)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UserWarning)
+        try:
+            table = sweep.run_sweep(spec, args.out, executor=args.scheduler, workers=args.workers,
+                                    progress=True, max_points=args.max_points)
+        except ImportError as error:  # an optional dependency the options need
+            raise ValueError(str(error)) from None
+    for warning in caught:
+        print(f"jointdyn: warning: {_one_line(warning.message)}", file=sys.stderr)
+    state = "complete" if table.complete else f"{len(table.rows)} of {table.n_points} points, run again to resume"
+    print(f"{args.out}: {state}; {table.n_computed} computed, {table.n_resumed} resumed, "
+          f"{table.n_errors} with empty cells (see `error`), {table.wall_time_s:.3g} s")
+    if args.plot and table.rows:
+        ax = table.plot()
+        ax.set_title(model.name or "sweep", fontsize=10)
+        _save_figure(ax.figure, args.plot)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="jointdyn", description="Transient response of friction-joint-dominated structures.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -281,6 +335,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-end", type=_positive)
     outputs(p)
     p.set_defaults(run=cmd_compare)
+
+    p = sub.add_parser("sweep", help="grid of slip forces (normal loads) x releases: AA against exact, one table",
+                       description="Each point: modal AA prediction and exact response, damping ratios predicted "
+                                   "and measured. Rows are appended to --out as points finish; running the same "
+                                   "command again resumes an interrupted sweep.")
+    p.add_argument("model")
+    grid = p.add_mutually_exclusive_group(required=True)
+    grid.add_argument("--slip-factors", nargs=3, metavar=("START", "STOP", "COUNT"),
+                      help="log-spaced factors on the swept joints' slip forces (= normal-load factors)")
+    grid.add_argument("--slip-forces", nargs=3, metavar=("START", "STOP", "COUNT"),
+                      help="log-spaced absolute slip forces of the swept joints")
+    grid.add_argument("--normal-loads", nargs=3, metavar=("START", "STOP", "COUNT"),
+                      help="log-spaced absolute normal loads of the swept joints")
+    p.add_argument("--amplitudes", nargs="+", type=_positive, default=[1.0], metavar="FACTOR",
+                   help="factors on the model's initial displacement (default: 1)")
+    p.add_argument("--joints", nargs="+", metavar="NAME", help="joints to sweep together (default: all)")
+    p.add_argument("--mode", nargs="+", type=int, default=[0], metavar="I",
+                   help="modes to tabulate (0-based, lowest first; default 0); the plot shows the first")
+    p.add_argument("--t-end", type=_positive, help="integration time per point (default: 120 stuck periods)")
+    p.add_argument("--modal-variant", choices=["physical", "appendix"], default="physical")
+    p.add_argument("--method", choices=["exact", "rk4"], default="exact", help="integrator of the reference")
+    p.add_argument("--out", required=True, metavar="FILE", help="table, .csv (or .parquet with pyarrow)")
+    p.add_argument("--plot", metavar="FILE", help="write a PNG figure of the first mode")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster")
+    p.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores; 1: in this process)")
+    p.add_argument("--max-points", type=int, metavar="K", help="compute at most K missing points, then stop")
+    p.set_defaults(run=cmd_sweep)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and a report")
     p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")
