@@ -90,3 +90,16 @@ def chain(n_dof: int = 5, joints_at=(0, 2, 4), stiffness: float = 1.0, joint_sti
     if initial_displacement is None:
         initial_displacement = 3.0 * np.arange(1, n + 1) / n
     return Model(structure, np.asarray(initial_displacement, dtype=float))
+
+
+def truss() -> Model:
+    """The built-in deployable truss beam: 20 bays, 40 Jenkins joints, 280 DOF.
+
+    :meth:`jointdyn.truss.TrussSpec.default` (its docstring gives the numbers
+    and the reasons), released from a 60 N transverse tip load. For node
+    coordinates, the member table and the tip DOFs use
+    ``jointdyn.truss.build_truss()``.
+    """
+    from jointdyn.truss import build_truss
+
+    return build_truss().model

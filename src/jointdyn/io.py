@@ -28,8 +28,34 @@ table may give ``mass``, ``stiffness`` and optionally ``damping`` as NumPy
 ``.npy``/``.npz`` or Matrix Market ``.mtx`` files and ``dofs`` (the DOF
 names); joints then connect DOF names (``between``) or give a connection
 vector ``connection = [...]`` (``b @ x`` is the stretch). Paths are relative
-to the model file. Every problem is reported as a :class:`ModelError`
-naming the file, the table and the requirement.
+to the model file.
+
+Instead of all that, a ``[truss]`` table builds the parametric truss beam of
+:mod:`jointdyn.truss`; its keys are the fields of
+:class:`~jointdyn.truss.TrussSpec` (units and meaning there), every one
+optional (the default is the built-in truss, ``examples/truss.toml``)::
+
+    [truss]
+    n_bays = 20
+    side = 0.5
+    crossed_face_diagonals = true
+    axial_rigidity = 5e6         # EA (force)
+    mass_per_length = 0.3        # or density and area
+    node_mass = 0.2
+    fitting_mass = 0.05
+    zeta = 0.002                 # or mass_proportional_damping, stiffness_proportional_damping
+    jointed = { kinds = ["longeron"], bays = [0, 9] }   # and positions = [...], or member indices
+    [truss.joint]                # the joint in series with each jointed member
+    type = "jenkins"
+    stiffness = 1e7
+    slip_force = 300.0           # or friction_coefficient and normal_load
+    [truss.joint.batten]         # optional: a complete joint table for one member kind
+    [truss.initial]
+    tip_load = [60.0, 0.0]       # (F_y, F_z), or tip_displacement = [u_y, u_z]
+
+A model file has exactly one of ``[[dof]]`` (with ``[[spring]]`` and
+``[[damper]]``), ``[matrices]`` or ``[truss]``. Every problem is reported as
+a :class:`ModelError` naming the file, the table and the requirement.
 """
 
 from __future__ import annotations
@@ -43,6 +69,7 @@ from pathlib import Path
 
 import numpy as np
 
+from jointdyn import truss
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
@@ -53,7 +80,7 @@ class ModelError(ValueError):
     """A model file that cannot be used; the message says where and why."""
 
 
-_TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices"}
+_TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices", "truss"}
 _DOF_KEYS = {"name", "mass"}
 _SPRING_KEYS = {"between", "stiffness"}
 _DAMPER_KEYS = {"between", "damping"}
@@ -61,6 +88,15 @@ _JOINT_KEYS = {"name", "type", "between", "connection", "stiffness", "slip_force
                "normal_load", "loops"}
 _INITIAL_KEYS = {"displacement"}
 _MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
+_JOINT_MODEL_KEYS = {"type", "stiffness", "slip_force", "friction_coefficient", "normal_load", "loops"}
+_TRUSS_SCALARS = {  # key -> must be positive (else non-negative)
+    "side": True, "axial_rigidity": True, "fitting_mass": True, "zeta": True, "mass_per_length": False,
+    "node_mass": False, "mass_proportional_damping": False, "stiffness_proportional_damping": False,
+}
+_TRUSS_KEYS = set(_TRUSS_SCALARS) | {"n_bays", "crossed_face_diagonals", "density", "area", "jointed", "joint",
+                                     "initial"}
+_TRUSS_JOINTED_KEYS = {"kinds", "bays", "positions"}
+_TRUSS_INITIAL_KEYS = {"tip_load", "tip_displacement"}
 JOINT_TYPES = ("jenkins", "measured")
 
 
@@ -163,6 +199,14 @@ def _joint(where: str, table: dict, dof_names: list, base: Path):
             raise ModelError(f"{where}: `connection` must be a list of {len(dof_names)} finite numbers")
         if not np.any(vector):
             raise ModelError(f"{where}: `connection` must not be all zeros")
+    return _joint_model(where, table, name, base), vector
+
+
+def _joint_model(where: str, table: dict, name: str, base: Path):
+    """The joint described by `table` (``type`` and its parameters), called `name`."""
+    kind = table.get("type", "jenkins")
+    if kind not in JOINT_TYPES:
+        raise ModelError(f"{where}: `type` must be one of {list(JOINT_TYPES)}, got {kind!r}")
     if kind == "jenkins":
         if "loops" in table:
             raise ModelError(f"{where}: `loops` is only for type 'measured'")
@@ -195,7 +239,7 @@ def _joint(where: str, table: dict, dof_names: list, base: Path):
             joint = measured.MeasuredJoint.from_loops(name, measured.read_loops_csv(path))
         except (ValueError, TypeError) as error:
             raise ModelError(f"{where}: {error}") from None
-    return joint, vector
+    return joint
 
 
 def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Model:
@@ -214,6 +258,12 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ModelError(f"{source}: `name` must be a string")
+    if "truss" in data:
+        for key in ("dof", "spring", "damper", "matrices", "joint", "initial"):
+            if key in data:
+                raise ModelError(f"{source}: [truss] cannot be combined with {_table_label(key)} (the truss table "
+                                 f"describes the whole model, its joints and its initial state)")
+        return _truss_model(data["truss"], name, base, source)
     if "matrices" in data:
         for key in ("dof", "spring", "damper"):
             if key in data:
@@ -289,6 +339,104 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         return Model(structure, x0, name=name)
     except (ValueError, TypeError) as error:
         raise ModelError(f"{source}: {error}") from None
+
+
+def _table_label(key: str) -> str:
+    return f"[{key}]" if key in ("matrices", "initial") else f"[[{key}]]"
+
+
+def _truss_model(table, name: str, base: Path, source: str) -> Model:
+    """The :class:`Model` of a ``[truss]`` table (see the module docstring)."""
+    where = f"{source}: [truss]"
+    if not isinstance(table, dict):
+        raise ModelError(f"{where}: must be a table")
+    _unknown(where, table, _TRUSS_KEYS)
+    fields = {}
+    for key, positive in _TRUSS_SCALARS.items():
+        if key in table:
+            fields[key] = _number(where, table, key, positive=positive)
+    if "n_bays" in table:
+        value = table["n_bays"]
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ModelError(f"{where}: `n_bays` must be an integer >= 1, got {value!r}")
+        fields["n_bays"] = value
+    if "crossed_face_diagonals" in table:
+        if not isinstance(table["crossed_face_diagonals"], bool):
+            raise ModelError(f"{where}: `crossed_face_diagonals` must be true or false, got "
+                             f"{table['crossed_face_diagonals']!r}")
+        fields["crossed_face_diagonals"] = table["crossed_face_diagonals"]
+    if "density" in table or "area" in table:
+        if "mass_per_length" in table:
+            raise ModelError(f"{where}: give `mass_per_length` or `density` and `area`, not both")
+        fields["mass_per_length"] = _number(where, table, "density") * _number(where, table, "area")
+    if "zeta" not in table and ("mass_proportional_damping" in table or "stiffness_proportional_damping" in table):
+        fields["zeta"] = None
+    if "jointed" in table:
+        fields["jointed"] = _truss_jointed(where, table["jointed"])
+    if "joint" in table:
+        fields["joint"], fields["joint_by_kind"] = _truss_joints(f"{where}.joint", table["joint"], base)
+    if "initial" in table:
+        initial = table["initial"]
+        if not isinstance(initial, dict):
+            raise ModelError(f"{where}.initial: must be a table with `tip_load` or `tip_displacement`")
+        _unknown(f"{where}.initial", initial, _TRUSS_INITIAL_KEYS)
+        if ("tip_load" in initial) == ("tip_displacement" in initial):
+            raise ModelError(f"{where}.initial: give exactly one of `tip_load` and `tip_displacement`")
+        for key in _TRUSS_INITIAL_KEYS:
+            if key in initial:
+                value = initial[key]
+                if not (isinstance(value, list) and len(value) == 2 and all(
+                        isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+                    raise ModelError(f"{where}.initial: `{key}` must be two numbers [y, z], got {value!r}")
+                fields[key] = tuple(float(v) for v in value)
+        fields.setdefault("tip_load", None)
+        fields.setdefault("tip_displacement", None)
+    try:
+        spec = truss.TrussSpec(name=name, **fields)
+        return truss.build_truss(spec).model
+    except (ValueError, TypeError) as error:
+        raise ModelError(f"{where}: {error}") from None
+
+
+def _truss_jointed(where: str, value):
+    if isinstance(value, list):
+        if not all(isinstance(i, int) and not isinstance(i, bool) for i in value):
+            raise ModelError(f"{where}: `jointed` must be member indices (integers) or a table "
+                             f"{{kinds, bays, positions}}, got {value!r}")
+        return tuple(value)
+    if not isinstance(value, dict):
+        raise ModelError(f"{where}: `jointed` must be a table {{kinds, bays, positions}} or a list of member "
+                         f"indices, got {value!r}")
+    _unknown(f"{where}.jointed", value, _TRUSS_JOINTED_KEYS)
+    for key in value:
+        item = value[key]
+        expected = str if key == "kinds" else int
+        if not (isinstance(item, list) and all(isinstance(v, expected) and not isinstance(v, bool) for v in item)):
+            raise ModelError(f"{where}.jointed: `{key}` must be a list of {'names' if key == 'kinds' else 'integers'}"
+                             f", got {item!r}")
+    try:
+        return truss.MemberSelection(kinds=tuple(value.get("kinds", ("longeron",))),
+                                     bays=None if "bays" not in value else tuple(value["bays"]),
+                                     positions=None if "positions" not in value else tuple(value["positions"]))
+    except (ValueError, TypeError) as error:
+        raise ModelError(f"{where}: {error}") from None
+
+
+def _truss_joints(where: str, table, base: Path):
+    if not isinstance(table, dict):
+        raise ModelError(f"{where}: must be a table with `type` and the joint's parameters")
+    _unknown(where, table, _JOINT_MODEL_KEYS | set(truss.MEMBER_KINDS))
+    own = {key: value for key, value in table.items() if key in _JOINT_MODEL_KEYS}
+    joint = _joint_model(where, own, "J", base)
+    by_kind = {}
+    for kind in truss.MEMBER_KINDS:
+        if kind in table:
+            sub_where = f"{where}.{kind}"
+            if not isinstance(table[kind], dict):
+                raise ModelError(f"{sub_where}: must be a table with `type` and the joint's parameters")
+            _unknown(sub_where, table[kind], _JOINT_MODEL_KEYS)
+            by_kind[kind] = _joint_model(sub_where, table[kind], "J", base)
+    return joint, by_kind
 
 
 def _signed(source: str, dof: str, value) -> float:
