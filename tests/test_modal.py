@@ -399,3 +399,34 @@ def test_bad_use_raises():
     )
     with pytest.raises(ValueError, match="rigid-body"):
         ModalAmplitudeAveraging().linearize(free, [1.0, -1.0])
+
+
+def test_repeated_frequencies_are_aligned_with_the_release():
+    # two identical uncoupled oscillators with one joint each: a repeated frequency; the release excites
+    # only the combination x0, so exactly one mode of the pair carries it whatever eigh returned
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging
+
+    joints = (JenkinsJoint("A", 0.5, 0.1), JenkinsJoint("B", 0.5, 0.1))
+    structure = Structure(mass=np.eye(2), stiffness=np.eye(2), damping=0.01 * np.eye(2), joints=joints,
+                          connections=np.eye(2))
+    x0 = np.array([3.0, 4.0])
+    modes = ModalAmplitudeAveraging(variant="appendix").linearize(structure, x0)
+    y0 = sorted(abs(mode.modal_initial_displacement) for mode in modes)
+    assert y0[0] == pytest.approx(0.0, abs=1e-12) and y0[1] == pytest.approx(5.0, rel=1e-12)
+    # in physical coordinates the two joints soften differently (stretch 3 and 4), the degeneracy splits
+    # and the modes are the two DOFs
+    modes = ModalAmplitudeAveraging(variant="physical").linearize(structure, x0)
+    y0 = sorted(abs(mode.modal_initial_displacement) for mode in modes)
+    assert y0 == pytest.approx([3.0, 4.0], rel=1e-9)
+
+
+def test_appendix_with_a_truncated_basis_converges_and_keeps_shapes():
+    from jointdyn import examples
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging, eigenmodes
+
+    model = examples.chain(n_dof=8, joints_at=(0, 3, 6))
+    modes = ModalAmplitudeAveraging(variant="appendix", n_modes=3).linearize(model.structure, model.initial_displacement)
+    _, shapes = eigenmodes(model.structure.stiffness, model.structure.mass, 3)
+    for mode in modes:
+        overlap = np.max(np.abs(shapes.T @ model.structure.mass @ mode.shape))
+        assert overlap == pytest.approx(1.0, abs=1e-9)

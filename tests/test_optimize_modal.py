@@ -364,3 +364,23 @@ def test_verify_modal_bad_input():
         optimize.verify_modal(model, "J1", 5, [0.1, 0.2, 0.4], t_end=10.0)
     with pytest.raises(ValueError, match="`joint`: unknown joint 'J2'"):
         optimize.verify_modal(model, "J2", 1, [0.1, 0.2, 0.4], t_end=10.0)
+
+
+def test_shared_factor_on_one_joint_equals_the_single_joint_search():
+    from jointdyn import examples, optimize
+
+    model = examples.two_dof(0.1, (0.0, 4.0))
+    alone = optimize.optimize_modal(model, ["J1"], mode=1)
+    shared = optimize.optimize_modal(model, ["J1"], mode=1, shared=True)
+    assert shared.slip_forces[0] == pytest.approx(alone.slip_forces[0], rel=1e-6)
+
+
+def test_shared_factor_keeps_ratios_and_is_no_better_than_free_joints():
+    from jointdyn import examples, optimize
+
+    model = examples.chain()
+    free = optimize.optimize_modal(model, ["J1", "J3"], mode=0)
+    shared = optimize.optimize_modal(model, ["J1", "J3"], mode=0, shared=True)
+    ratio = shared.slip_forces / shared.slip_forces_before
+    assert ratio[0] == pytest.approx(ratio[1], rel=1e-12)
+    assert shared.objective <= free.objective * (1 + 1e-9)

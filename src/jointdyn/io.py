@@ -461,10 +461,11 @@ def write_json(path, payload: dict) -> None:
     """Write `payload` as JSON atomically (temporary file, then rename); NaN refused."""
     path = Path(path)
     text = json.dumps(payload, indent=2, allow_nan=False)
-    _atomic_write(path, text.encode("utf-8"))
+    atomic_write(path, text.encode("utf-8"))
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write `data` to `path` through a temporary file and a rename: never half a file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:

@@ -826,8 +826,18 @@ class ModalOptimum:
         return "\n".join(lines)
 
 
+class _SharedProblem:
+    """One common factor on several joints' slip forces: ``g -> log(base) + g``."""
+
+    def __init__(self, problem: _ModalProblem, base_log: np.ndarray):
+        self.problem, self.base_log = problem, base_log
+
+    def value(self, g) -> float:
+        return self.problem.value(self.base_log + float(np.atleast_1d(g)[0]))
+
+
 def optimize_modal(model: Model, joints, mode: int = 0, criterion: str = "average-damping", weights=None,
-                   bounds=None, variant="physical") -> ModalOptimum:
+                   bounds=None, variant="physical", shared: bool = False) -> ModalOptimum:
     """Slip forces of `joints` that maximise the averaged damping of one mode, or a weighted sum over modes.
 
     The modal Amplitude Averaging (:class:`~jointdyn.estimate.modal.ModalAmplitudeAveraging`)
@@ -862,6 +872,11 @@ def optimize_modal(model: Model, joints, mode: int = 0, criterion: str = "averag
     variant : {"physical", "appendix"} or ModalAmplitudeAveraging
         How the modes are found (see :mod:`jointdyn.estimate.modal`), or a
         configured method object.
+    shared : bool
+        One common factor on the slip forces of all `joints` (their ratios
+        kept), e.g. one normal load for every jointed member of a truss: a
+        one-variable search whatever the number of joints. Its range is the
+        intersection of the joints' ranges (their union if that is empty).
 
     Returns
     -------
@@ -968,7 +983,16 @@ def optimize_modal(model: Model, joints, mode: int = 0, criterion: str = "averag
     high = np.log([pair[1] for pair in box])
     forces_before = np.array([structure.joints[j].slip_force for j in indices], dtype=float)
     problem = _ModalProblem(structure, x0, indices, solver, criterion, w)
-    log_slips, value = _maximise(problem, low, high, np.clip(np.log(forces_before), low, high))
+    if shared:
+        base = np.log(forces_before)
+        g_low, g_high = float(np.max(low - base)), float(np.min(high - base))
+        if not g_low < g_high:
+            g_low, g_high = float(np.min(low - base)), float(np.max(high - base))
+        g, value = _line_search(_SharedProblem(problem, base), np.array([0.0]), 0, g_low, g_high, MODAL_SCAN_POINTS)
+        log_slips = base + float(g[0])
+        box = tuple((float(np.exp(b + g_low)), float(np.exp(b + g_high))) for b in base)
+    else:
+        log_slips, value = _maximise(problem, low, high, np.clip(np.log(forces_before), low, high))
     slip_forces = np.exp(np.asarray(log_slips, dtype=float))
     tuned, modes_after = problem.modes(np.log(slip_forces))
     normal_loads = tuple(getattr(tuned.joints[j], "normal_load", None) for j in indices)

@@ -816,7 +816,7 @@ def _write_parquet(path: Path, table: SweepTable) -> None:
         arrays[name] = pyarrow.array(values, type=kind)
     sink = pyarrow.BufferOutputStream()
     pyarrow.parquet.write_table(pyarrow.table(arrays), sink)
-    io._atomic_write(path, sink.getvalue().to_pybytes())
+    io.atomic_write(path, sink.getvalue().to_pybytes())
 
 
 def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None, progress: bool = True,
@@ -947,7 +947,7 @@ def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None
     if table.complete:
         text = StringIO()
         _write_rows(text, columns, table.rows, header=True)
-        io._atomic_write(log, text.getvalue().encode("utf-8"))
+        io.atomic_write(log, text.getvalue().encode("utf-8"))
         if parquet:
             _write_parquet(output, table)
     if table.n_errors:

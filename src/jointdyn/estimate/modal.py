@@ -129,6 +129,46 @@ def eigenmodes(stiffness: np.ndarray, mass: np.ndarray, n_modes: int | None = No
     return eigenvalues, _fix_signs(shapes)
 
 
+#: Eigenvalues closer than this (relative) form one repeated-frequency cluster.
+DEGENERACY_TOLERANCE = 1e-6
+
+
+def align_repeated(eigenvalues: np.ndarray, shapes: np.ndarray, mass: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """Choose the basis of each repeated-frequency cluster by the release.
+
+    Within a cluster of (nearly) equal eigenvalues (relative gap below
+    :data:`DEGENERACY_TOLERANCE`, e.g. the two bending directions of a
+    symmetric truss) any rotation of the shapes is an eigenbasis, and the
+    modal decoupling would depend on that arbitrary choice. The first shape
+    of the cluster is put along the release's component in the cluster,
+    ``Q Q^T M x0`` (so the others are not excited: ``y_i0 = 0``), the rest
+    completed orthonormally (in ``M``) by a QR factorisation; signs fixed as
+    in :func:`eigenmodes`. Clusters the release does not excite are left as
+    they are.
+    """
+    shapes = np.array(shapes, dtype=float)
+    n = len(eigenvalues)
+    start = 0
+    while start < n:
+        stop = start + 1
+        while stop < n and abs(eigenvalues[stop] - eigenvalues[start]) <= DEGENERACY_TOLERANCE * max(
+                abs(eigenvalues[stop]), np.finfo(float).tiny):
+            stop += 1
+        if stop - start > 1:
+            block = shapes[:, start:stop]
+            coefficients = block.T @ mass @ x0
+            norm = np.linalg.norm(coefficients)
+            if norm > 0.0:
+                basis = np.column_stack([coefficients / norm, np.eye(stop - start)])
+                rotation, _ = np.linalg.qr(basis)
+                rotation = rotation[:, : stop - start]
+                if rotation[:, 0] @ coefficients < 0:
+                    rotation[:, 0] *= -1.0
+                shapes[:, start:stop] = block @ rotation
+        start = stop
+    return _fix_signs(shapes)
+
+
 def participation(structure: Structure, shapes: np.ndarray) -> np.ndarray:
     """``phi_ij = b_j @ u_i``, shape (n_joints, n_modes); round-off zeros set to 0."""
     b = structure.connections
@@ -440,7 +480,7 @@ class ModalAmplitudeAveraging:
 
     variant: str = "appendix"
     tolerance: float = 1e-10
-    max_iterations: int = 50
+    max_iterations: int = 200
     frequency: str = "averaged"
     n_modes: int | None = None
     n_envelope: int = 400
@@ -494,6 +534,7 @@ class ModalAmplitudeAveraging:
         mass, k_o, b = structure.mass, structure.stiffness, structure.connections
         units = _unit_structures(structure)
         eigenvalues, shapes = eigenmodes(k_o, mass, count)
+        shapes = align_repeated(eigenvalues, shapes, mass, x0)
         change = np.inf
         for iteration in range(1, self.max_iterations + 1):
             if self.variant == "appendix":
@@ -505,7 +546,15 @@ class ModalAmplitudeAveraging:
             else:
                 k_joint = joint_stiffness(structure, shapes, x0, units)
                 stiffness = k_o + (b.T * k_joint) @ b
-            new_eigenvalues, new_shapes = eigenmodes(stiffness, mass, count)
+            if self.variant == "appendix":
+                # Rayleigh-Ritz in the current modes: U^T K_(n) U = diag(lambda + k_q) exactly, so this is
+                # the full eigenproblem when all modes are kept, and with a truncated set it keeps the
+                # modes' identity instead of re-selecting the lowest ones of K_(n) (NOTES.md §3).
+                ritz_values, rotation = linalg.eigh(shapes.T @ stiffness @ shapes)
+                new_eigenvalues, new_shapes = ritz_values, _fix_signs(shapes @ rotation)
+            else:
+                new_eigenvalues, new_shapes = eigenmodes(stiffness, mass, count)
+            new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0)
             change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass)
             eigenvalues, shapes = new_eigenvalues, new_shapes
             if change <= self.tolerance:
