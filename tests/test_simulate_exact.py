@@ -516,9 +516,9 @@ def test_bad_input():
     for t_end in (0.0, -1.0):
         with pytest.raises(ValueError, match="t_end"):
             simulate(model, t_end)
-    with pytest.raises(ValueError, match=r"`method`.*\['exact', 'rk4'\]"):
+    with pytest.raises(ValueError, match=r"`method`.*\['exact', 'rk4'"):
         simulate(model, 1.0, method="euler")
-    assert sorted(METHODS) == ["exact", "rk4"]
+    assert {"exact", "rk4"} <= set(METHODS)
     with pytest.raises(ValueError, match="output_times"):
         simulate(model, 1.0, output_times=[0.5, 2.0])
     with pytest.raises(ValueError, match="output_times"):

@@ -13,9 +13,11 @@ against the exact event-driven integrator:
 
 from __future__ import annotations
 
+import os
 import time
 import tracemalloc
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -161,9 +163,132 @@ def peak_memory(run):
 
 
 def format_table(rows: list[Row]) -> str:
-    head = f"{'case':<22}{'method':<26}{'wall [s]':>11}  {'accuracy':<34}{'ratio':<30}{'target':<10}{'met':<4}"
+    head = f"{'case':<24}{'method':<30}{'wall [s]':>11}  {'accuracy':<40}{'ratio':<30}{'target':<10}{'met':<4}"
     lines = [head, "-" * len(head)]
     for row in rows:
-        lines.append(f"{row.case:<22}{row.method:<26}{row.wall_time_s:>11.3e}  {row.accuracy:<34}{row.ratio:<30}"
+        wall = "" if np.isnan(row.wall_time_s) else f"{row.wall_time_s:.3e}"
+        lines.append(f"{row.case:<24}{row.method:<30}{wall:>11}  {row.accuracy:<40}{row.ratio:<30}"
                      f"{row.target:<10}{row.met:<4}")
     return "\n".join(lines)
+
+
+def truss_rows(progress=None) -> list[Row]:
+    """The default truss: modal AA of the lowest 10 modes, reference integration of 20 first-mode periods."""
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging, eigenmodes
+    from jointdyn.simulate import StuckModal
+
+    model = examples.truss()
+    structure = model.structure
+    case = f"truss {structure.n_dof} DOF/{structure.n_joints} J"
+    values, _ = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+    period = float(2 * np.pi / np.sqrt(values[0]))
+    t_end = 20 * period
+    rows = []
+    for variant in ("appendix", "physical"):
+        method = ModalAmplitudeAveraging(variant=variant, n_modes=10)
+        wall, est = best_time(lambda: method.estimate(model, t_end), repeat=1)
+        rows.append(Row(case, f"modal AA {variant}, 10 modes", wall, f"{est.modes[0].iterations} iterations",
+                        "", "< 2 s", "yes" if wall < 2.0 else "no"))
+    if progress:
+        progress()
+    reference = StuckModal()
+    wall, response = best_time(lambda: simulate(model, t_end, method=reference), repeat=1)
+    dt = response.diagnostics.get("dt")
+    rows.append(Row(case, "stuck-modal, 20 periods", wall, f"energy residual {response.energy.relative_residual:.1e}",
+                    f"dt = {dt:.3g} s" if dt else "", "< 120 s", "yes" if wall < 120.0 else "no"))
+    if progress:
+        progress()
+    if dt:
+        fine_wall, fine = best_time(lambda: simulate(model, t_end, method=StuckModal(dt=dt / 2)), repeat=1)
+        scale = float(np.max(np.abs(model.initial_displacement)))
+        rows.append(Row(case, "stuck-modal, dt/2", fine_wall, f"dt vs dt/2 extrema diff {extrema_error(fine, response, scale):.1e} x0"))
+    if progress:
+        progress()
+    return rows
+
+
+def _chain(n_dof: int, n_joints: int):
+    joints_at = tuple(int(i) for i in np.linspace(0, n_dof - 1, n_joints).round().astype(int))
+    return examples.chain(n_dof=n_dof, joints_at=tuple(sorted(set(joints_at))))
+
+
+def _truss(n_bays: int, jointed_bays: int):
+    from jointdyn.truss import MemberSelection, TrussSpec, build_truss
+
+    spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, jointed_bays - 1)))
+    return build_truss(spec).model
+
+
+SCALING_CHAINS = ((10, 1), (30, 3), (100, 10), (300, 30), (1000, 100), (2000, 200))
+SCALING_TRUSSES = ((2, 2), (5, 4), (10, 8), (20, 10), (40, 20), (80, 40), (142, 50))
+
+
+def scaling_rows(out=None, periods: float = 2.0, progress=None) -> tuple[list[Row], dict]:
+    """Time per simulated period and peak memory of the scalable reference against size.
+
+    Returns the rows and the raw data ``{family: [(n_dof, n_joints, s_per_period, peak_bytes), ...]}``.
+    """
+    from jointdyn.estimate.modal import eigenmodes
+
+    data = {"chain": [], "truss": []}
+    for family, sizes, build in (("chain", SCALING_CHAINS, _chain), ("truss", SCALING_TRUSSES, _truss)):
+        for a, b in sizes:
+            model = build(a, b)
+            structure = model.structure
+            values, _ = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+            period = float(2 * np.pi / np.sqrt(values[0]))
+            start = time.perf_counter()
+            response, peak = peak_memory(lambda: simulate(model, periods * period, method="stuck-modal"))
+            wall = time.perf_counter() - start
+            data[family].append((structure.n_dof, structure.n_joints, wall / periods, peak))
+            if progress:
+                progress()
+    rows = []
+    for family, points in data.items():
+        n = np.array([p[0] for p in points], dtype=float)
+        t = np.array([p[2] for p in points])
+        m = np.array([p[3] for p in points], dtype=float)
+        big = n >= 100
+        slope_t = np.polyfit(np.log(n[big]), np.log(t[big]), 1)[0]
+        slope_m = np.polyfit(np.log(n[big]), np.log(m[big]), 1)[0]
+        for n_dof, n_joints, per_period, peak in points:
+            rows.append(Row(f"scaling {family}", f"{n_dof} DOF / {n_joints} J", per_period,
+                            f"peak memory {peak / 2**20:.1f} MiB", "s per simulated period"))
+        rows.append(Row(f"scaling {family}", "fitted exponent (n >= 100)", float("nan"),
+                        f"time ~ n^{slope_t:.2f}, memory ~ n^{slope_m:.2f}"))
+    if out is not None:
+        from jointdyn.plot import figures
+
+        figures.save(figures.figure_scaling(data), Path(out) / "scaling.png")
+    return rows, data
+
+
+def run(out, sections=("single-dof", "two-dof", "truss", "scaling"), progress=False) -> Path:
+    """Run the chosen benchmark sections, print the table and write ``benchmark.md`` into `out`."""
+    import platform
+    import sys
+
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3,
+              "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES)}
+    rows = []
+    with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=not progress, file=sys.stderr,
+              leave=False) as bar:
+        if "single-dof" in sections:
+            rows += single_dof_rows(progress=bar.update)
+        if "two-dof" in sections:
+            rows += two_dof_rows(progress=bar.update)
+        if "truss" in sections:
+            rows += truss_rows(progress=bar.update)
+        if "scaling" in sections:
+            rows += scaling_rows(out, progress=bar.update)[0]
+    table = format_table(rows)
+    print(table)
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
+    path = out / "benchmark.md"
+    path.write_text(f"# jointdyn benchmark\n\nMachine: {machine}.\n\n```\n{table}\n```\n"
+                    + ("\n![scaling](scaling.png)\n" if "scaling" in sections else ""), encoding="utf-8")
+    return path

@@ -236,6 +236,22 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    from jointdyn import report
+
+    path = report.truss_report(Path(args.out), progress=True, reference=args.reference)
+    print(f"report written to {path}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from jointdyn import benchmark
+
+    path = benchmark.run(Path(args.out), sections=args.sections, progress=True)
+    print(f"benchmark table written to {path}")
+    return 0
+
+
 def _log_grid(option: str, values) -> np.ndarray:
     """``START STOP COUNT`` -> COUNT log-spaced values from START to STOP."""
     start, stop, count = values
@@ -366,6 +382,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and a report")
     p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")
     p.set_defaults(run=cmd_reproduce)
+
+    p = sub.add_parser("demo", help="worked examples beyond the paper")
+    p.add_argument("example", choices=["truss"], help="truss: the built-in 20-bay, 40-joint deployable mast")
+    p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")
+    p.add_argument("--reference", choices=["stuck-modal", "exact"], default="stuck-modal",
+                   help="reference integrator for the transient (default: stuck-modal)")
+    p.set_defaults(run=cmd_demo)
+
+    p = sub.add_parser("bench", help="wall time and accuracy of every method, ratios measured in one run")
+    p.add_argument("--out", default="jointdyn-bench", help="output folder (default: jointdyn-bench)")
+    p.add_argument("--sections", nargs="+", choices=["single-dof", "two-dof", "truss", "scaling"],
+                   default=["single-dof", "two-dof", "truss", "scaling"])
+    p.set_defaults(run=cmd_bench)
     return parser
 
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 import platform
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from jointdyn import examples, optimize
+from jointdyn import decay, examples, optimize
 from jointdyn.compare import compare
 from jointdyn.joints import jenkins
 
@@ -263,3 +264,158 @@ def reproduce(out: Path, progress: bool = False) -> Path:
     path = out / "report.md"
     path.write_text(header + "\n\n" + "\n\n".join(sections) + "\n", encoding="utf-8")
     return path
+
+
+TRUSS_PERIODS = 20
+TRUSS_MODES = 10
+
+
+def truss_report(out: Path, progress: bool = False, reference: str = "stuck-modal") -> Path:
+    """``jointdyn demo truss``: the default truss, its modes, modal AA against the reference transient,
+    the best common normal load of the jointed members for the first bending mode, and timings.
+
+    Writes ``truss.md`` and figures into `out`; returns the report's path.
+    """
+    from tqdm import tqdm
+
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging, eigenmodes
+    from jointdyn.plot import figures
+    from jointdyn.simulate import simulate
+    from jointdyn.truss import build_truss
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    truss = build_truss()
+    model = truss.model
+    structure = model.structure
+    values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, TRUSS_MODES)
+    frequencies = np.sqrt(values) / (2 * np.pi)
+    figures.save(figures.figure_truss_modes(truss, frequencies, shapes), out / "truss_modes.png")
+    period = 1.0 / frequencies[0]
+    t_end = TRUSS_PERIODS * period
+    sections = []
+    n_slipped = int(np.count_nonzero(truss.sliders))
+    sections.append(
+        "## The structure\n\n"
+        f"{truss.spec.n_bays} cubic bays of side {truss.spec.side:g} m, EA = {truss.spec.axial_rigidity:.3g} N, "
+        f"{structure.n_dof} DOF, {structure.n_joints} Jenkins joints (k_d = {truss.spec.joint.stiffness:.3g} N/m, "
+        f"slip force {truss.spec.joint.slip_force:.3g} N) in series with the longerons of the root bays. "
+        f"Released from a quasi-static transverse tip load of {np.linalg.norm(truss.tip_load):.3g} N: "
+        f"{n_slipped} of {structure.n_joints} joints have slipped at release.\n\n"
+        + _table([(k + 1, f"{f:.4f}") for k, f in enumerate(frequencies)], ["stuck mode", "frequency [Hz]"])
+        + "\n\n![modes](truss_modes.png)")
+    steps = 5
+    with tqdm(total=steps, desc="truss demo", disable=not progress, file=sys.stderr, leave=False) as bar:
+        estimates, aa_times = {}, {}
+        for variant in ("appendix", "physical"):
+            method = ModalAmplitudeAveraging(variant=variant, n_modes=TRUSS_MODES)
+            start = time.perf_counter()
+            estimates[variant] = method.estimate(model, t_end)
+            aa_times[variant] = time.perf_counter() - start
+        bar.update()
+        times = np.linspace(0.0, t_end, 4001)
+        start = time.perf_counter()
+        response = simulate(model, t_end, method=reference, output_times=times)
+        reference_time = time.perf_counter() - start
+        bar.update()
+        mass = structure.mass
+        projected = {variant: np.array([mode.shape for mode in est.modes]) @ mass @ response.displacement
+                     for variant, est in estimates.items()}
+        fig = figures.figure_modal(f"Truss tip release: reference ({reference}) projected on the modal AA modes",
+                                   times, {k: v[:2] for k, v in projected.items()},
+                                   {k: _first_rows(v, 2) for k, v in estimates.items()})
+        figures.save(fig, out / "truss_modal.png")
+        rows = []
+        for variant, est in estimates.items():
+            scale = float(np.sqrt(model.initial_displacement @ mass @ model.initial_displacement))
+            for i, mode in enumerate(est.modes[:4]):
+                error = float(np.max(np.abs(np.interp(times, est.envelope_time, est.envelope[i])
+                                            - _moving_amplitude(times, projected[variant][i])))) / scale
+                rows.append((variant, mode.label, f"{mode.omega / (2 * np.pi):.4f}", f"{mode.zeta:.4f}",
+                             f"{mode.modal_initial_displacement:.4g}", f"{error:.3f}", mode.iterations))
+        energy = response.energy
+        sections.append(
+            "## Modal Amplitude Averaging against the reference transient\n\n"
+            f"Reference: `{reference}` integration over {TRUSS_PERIODS} first-mode periods ({t_end:.3f} s) in "
+            f"{reference_time:.1f} s, {response.n_steps} steps, {response.n_events} stick/slip events, energy "
+            f"residual {energy.relative_residual:.1e} of the initial energy. Modal AA of the lowest "
+            f"{TRUSS_MODES} modes: appendix {aa_times['appendix']:.3f} s, physical {aa_times['physical']:.3f} s "
+            f"({reference_time / aa_times['physical']:.0f}x faster than the reference).\n\n"
+            "![modal](truss_modal.png)\n\n"
+            + _table(rows, ["variant", "mode", "f [Hz]", "zeta", "y0", "max envelope err / ||y0||", "iterations"])
+            + "\n\nEnvelope error: the predicted modal envelope against the running amplitude (half the "
+            "peak-to-peak over the surrounding period) of the reference projected on the same modes. The appendix iteration "
+            "keeps the mode shapes of `K_o`, the structure *without* its joints; in this truss the joints "
+            "sit in series with load-carrying longerons, so `K_o` misses part of the load path and its "
+            "shapes and frequencies are wrong; the physical variant puts the linearised joints back where "
+            "they are.")
+        optimum = optimize.optimize_modal(model, [j.name for j in structure.joints], mode=0, shared=True,
+                                          variant=ModalAmplitudeAveraging(variant="physical", n_modes=TRUSS_MODES))
+        bar.update()
+        factor = float(optimum.slip_forces[0] / optimum.slip_forces_before[0])
+        check_rows = []
+        physical = ModalAmplitudeAveraging(variant="physical", n_modes=TRUSS_MODES)
+        candidates = sorted({float(optimum.slip_forces[0]) * f for f in (0.25, 0.5, 1.0, 2.0)}
+                            | {float(optimum.slip_forces_before[0])})
+        for slip_force in candidates:
+            trial = replace(model, structure=replace(structure, joints=tuple(
+                joint.with_slip_force(slip_force) for joint in structure.joints)))
+            est = physical.estimate(trial, t_end)
+            mode = est.modes[0]
+            run = simulate(trial, t_end, method=reference, modes=mode.shape[:, None])
+            _, swings = decay.half_swings(run.modal_extrema[0], mode.modal_initial_displacement)
+            y0 = abs(mode.modal_initial_displacement)
+            measured = float(np.mean(swings[-3:])) / y0
+            predicted = float(est.envelope[0][-1]) / y0
+            check_rows.append((f"{slip_force:.4g}", f"{mode.zeta - mode.viscous_zeta:.4f}", f"{predicted:.3f}",
+                               f"{measured:.3f}"))
+        best_measured = min(check_rows, key=lambda row: float(row[3]))[0]
+        same_order = (np.argsort([float(r[2]) for r in check_rows]).tolist()
+                      == np.argsort([float(r[3]) for r in check_rows]).tolist())
+        sections.append(
+            "## Best common normal load of the jointed members for the first bending mode\n\n"
+            "One factor on all 40 slip forces (one normal load for every jointed member), maximising the "
+            "averaged friction damping ratio of mode 1 (physical modal AA, 10 modes):\n\n```\n"
+            + _mode_lines(optimum.summary())
+            + f"\n```\n\nOptimal slip force {optimum.slip_forces[0]:.4g} N per joint ({factor:.3g} x the "
+            f"default {optimum.slip_forces_before[0]:.4g} N), found in {optimum.wall_time_s:.1f} s.\n\n"
+            f"Check against the reference integration ({reference}): the mode-1 swing amplitude left after "
+            f"{TRUSS_PERIODS} periods (mean of the last three half swings of the reference projected on mode 1, "
+            "over `|y_10|`), against the AA envelope there:\n\n"
+            + _table(check_rows, ["slip force [N]", "AA friction zeta, mode 1", "AA amplitude left",
+                                  "reference amplitude left"])
+            + f"\n\nLeast vibration left in the reference among these: slip force {best_measured} N. The "
+            "averaged-damping optimum is not the design with the least vibration left: a Jenkins joint stops "
+            "damping below its slip amplitude, which falls with the slip force, so over a fixed horizon a "
+            "looser joint can leave less vibration even though it damps less on average. Which criterion "
+            "to optimise is a design decision. On the amplitude left, AA ranks these candidates "
+            + ("in the same order as the reference." if same_order else "in a different order from the reference."))
+        bar.update()
+    header = ("# jointdyn: joint-dominated truss demo\n\n"
+              f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}.\n")
+    path = out / "truss.md"
+    path.write_text(header + "\n\n" + "\n\n".join(sections) + "\n", encoding="utf-8")
+    return path
+
+
+def _first_rows(estimate, n: int):
+    """A modal DecayEstimate cut to its first `n` modes (for plotting)."""
+    return replace(estimate, labels=estimate.labels[:n], extrema=estimate.extrema[:n],
+                   envelope=estimate.envelope[:n], modes=estimate.modes[:n])
+
+
+def _moving_amplitude(times: np.ndarray, signal: np.ndarray) -> np.ndarray:
+    """Half the running peak-to-peak of `signal` over about one period of its dominant frequency."""
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    spectrum = np.abs(np.fft.rfft(signal - signal.mean()))
+    frequency = np.fft.rfftfreq(len(signal), times[1] - times[0])[int(np.argmax(spectrum[1:])) + 1]
+    window = max(3, int(round(1.0 / (frequency * (times[1] - times[0])))))
+    return 0.5 * (maximum_filter1d(signal, size=window, mode="nearest")
+                  - minimum_filter1d(signal, size=window, mode="nearest"))
+
+
+def _mode_lines(text: str) -> str:
+    """The headline and the per-mode lines of an optimum's summary (not one line per joint)."""
+    lines = text.splitlines()
+    return "\n".join(lines[:1] + [line for line in lines[1:] if line.lstrip().startswith("mode")][:4])

@@ -177,3 +177,47 @@ def figure_8(cases: dict) -> Figure:
         ax.legend(fontsize=8)
     fig.suptitle("Scaled modal decay envelopes: non-optimised against optimised normal load")
     return fig
+
+
+def figure_truss_modes(truss, frequencies, shapes, n_show: int = 4) -> Figure:
+    """Side views (x-y plane) of the lowest stuck mode shapes of a truss."""
+    fig = Figure(figsize=(11.0, 2.2 * n_show), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(n_show, 1))
+    positions = truss.node_positions
+    span = float(np.ptp(positions[:, 0]))
+    for ax, k in zip(axes, range(n_show)):
+        shape = shapes[:, k]
+        moved = positions.copy()
+        for node, dofs in enumerate(truss.node_dofs):
+            for axis, dof in enumerate(dofs):
+                if dof >= 0:
+                    moved[node, axis] += 0.1 * span * shape[dof] / np.max(np.abs(shape))
+        for member in truss.members:
+            a, b = member.nodes
+            ax.plot(positions[[a, b], 0], positions[[a, b], 1], color="0.85", lw=0.6)
+            ax.plot(moved[[a, b], 0], moved[[a, b], 1], color="tab:red" if member.joint else "0.3",
+                    lw=1.0 if member.joint else 0.6)
+        ax.set_aspect("equal")
+        ax.set_title(f"stuck mode {k + 1}: {frequencies[k]:.3f} Hz (red: jointed members)", fontsize=9)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+    return fig
+
+
+def figure_scaling(data: dict) -> Figure:
+    """Time per simulated period and peak memory against DOF count (log-log)."""
+    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    for family, points in data.items():
+        n = [p[0] for p in points]
+        left.loglog(n, [p[2] for p in points], "o-", label=family)
+        right.loglog(n, [p[3] / 2**20 for p in points], "o-", label=family)
+    left.set_xlabel("DOF")
+    left.set_ylabel("wall time per simulated first-mode period [s]")
+    right.set_xlabel("DOF")
+    right.set_ylabel("peak memory (tracemalloc) [MiB]")
+    for ax in (left, right):
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Scalable reference integrator (stuck-modal)")
+    return fig

@@ -6,6 +6,11 @@ One driver, :func:`simulate`, and one class per method in :data:`METHODS`:
   linear phase in closed form; exact up to round-off. The reference.
 - :class:`~jointdyn.simulate.rk4.RK4` (``"rk4"``): fixed-step classical
   Runge-Kutta, the paper's reference; its order drops at stick/slip switches.
+- :class:`~jointdyn.simulate.stuck_modal.StuckModal` (``"stuck-modal"``):
+  fixed steps, exact in the modes of the all-stuck structure with the
+  slider positions as held inputs; one eigen-decomposition in all, so it
+  scales to many joints (the exact method decomposes once per stick/slip
+  pattern). Fourth order in the step with located switches.
 
 A method is a frozen dataclass holding its options, with a class attribute
 ``name`` and ``integrate(model, t_end, output_times, modes) -> TimeResponse``
@@ -22,12 +27,13 @@ from jointdyn import _validate
 from jointdyn.simulate import _phase
 from jointdyn.simulate.exact import Exact
 from jointdyn.simulate.rk4 import RK4
+from jointdyn.simulate.stuck_modal import StuckModal
 from jointdyn.structure import Model
 
 #: Method names and their classes (default options).
-METHODS = {"exact": Exact, "rk4": RK4}
+METHODS = {"exact": Exact, "rk4": RK4, "stuck-modal": StuckModal}
 
-__all__ = ["METHODS", "Exact", "RK4", "simulate"]
+__all__ = ["METHODS", "Exact", "RK4", "StuckModal", "simulate"]
 
 
 def _resolve_method(method):
@@ -59,8 +65,8 @@ def simulate(model: Model, t_end: float, method="exact", output_times=None, mode
     t_end : float
         End time (time), > 0.
     method : str or method object
-        ``"exact"`` (default), ``"rk4"``, or a configured ``Exact(...)`` /
-        ``RK4(dt=...)``; see :data:`METHODS`.
+        ``"exact"`` (default), ``"rk4"``, ``"stuck-modal"``, or a configured
+        ``Exact(...)`` / ``RK4(dt=...)`` / ``StuckModal(dt=...)``; see :data:`METHODS`.
     output_times : array_like or None, shape (n_times,)
         Increasing times in ``[0, t_end]`` (time) at which to return
         displacement and velocity. None: no time history.

@@ -1,0 +1,1162 @@
+"""Stepping in the modes of the stuck structure, the sliders as inputs: a reference that scales.
+
+With every joint's series spring kept in the stiffness, the equation of
+motion is linear with *one* constant coefficient matrix, and the joints act
+only through their slider positions ``y``::
+
+    M x'' + C x' + K_s x = B^T Kd y(t),      K_s = K + B^T Kd B,
+    f_j = k_j (b_j @ x - y_j),               |f_j| <= muN_j
+
+(``B`` has rows ``b_j``, ``Kd = diag(k_j)``). ``y`` changes only while a
+joint slips. The linear part is propagated exactly in the complex modes of
+the stuck system, decomposed once; ``y`` is approximated within each step by
+a polynomial, and the joint law is imposed at the step ends. Cost per step:
+``O(n_modes * (n_joints + n_signals))``, no factorisation per stick/slip
+pattern. :class:`~jointdyn.simulate.exact.Exact` costs one eigen-decomposition
+of a ``2 n``-state matrix per new pattern, and the number of patterns grows
+with the number of joints.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import scipy.linalg
+
+from jointdyn import _validate
+from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse
+from jointdyn.simulate import _phase
+from jointdyn.simulate._phase import EPS
+from jointdyn.structure import Structure
+
+#: Above this condition number of the stuck system's eigenvector matrix (in
+#: the balanced coordinates of ``_phase._Mapping``) the modal propagation is
+#: not trusted (round-off grows like ``cond * eps``): a (nearly) defective
+#: stuck system, i.e. a critically damped mode or undamped rigid-body motion
+#: that a joint loads.
+CONDITION_LIMIT = 1.0e4
+
+#: Default step: this fraction of the lowest stuck period (see
+#: :class:`StuckModal`, *Accuracy*).
+DEFAULT_STEPS_PER_PERIOD = 100
+
+_HOLD_DEGREE = {"linear": 1, "cubic": 3}
+_TAYLOR_RADIUS = 2.0  # |z| below which phi_k(z) is summed as a series ...
+_TAYLOR_TERMS = 32  # ... of at most this many terms (2^32 / 32! < 1e-24)
+#: Relative distance to the slip force within which a stuck joint counts as at the limit.
+_FORCE_TOLERANCE = 1e-9
+_INVERSE_FACTORIAL = np.array([1.0 / math.factorial(k) for k in range(64)])
+_SIGMA = np.linspace(0.0, 1.0, 21)[:, None]
+#: cubic Hermite basis on 21 points of [0, 1]
+_HERMITE = (2 * _SIGMA**3 - 3 * _SIGMA**2 + 1, _SIGMA**3 - 2 * _SIGMA**2 + _SIGMA, -2 * _SIGMA**3 + 3 * _SIGMA**2,
+            _SIGMA**3 - _SIGMA**2)
+#: largest |z| for which the n-th series term z^n / n! is below 1e-24 (index n; increasing)
+_SERIES_RADIUS = np.array([(1e-24 * math.factorial(n)) ** (1.0 / n) if n else 0.0 for n in range(_TAYLOR_TERMS + 1)])
+
+
+@dataclass(frozen=True)
+class StuckModal:
+    """Fixed steps, exact in the stuck modes, sliders held polynomially (method ``"stuck-modal"``).
+
+    Parameters
+    ----------
+    dt : float or None
+        Step (time), > 0. None: the lowest stuck period divided by
+        :data:`DEFAULT_STEPS_PER_PERIOD`. The step used is ``t_end / n`` with
+        ``n = ceil(t_end / dt)``; located switches split steps.
+    hold : str
+        How the slider positions vary within a step: ``"cubic"`` (default,
+        Hermite through ``y`` and ``y'`` at both ends; needs
+        ``locate_switches``) or ``"linear"`` (first-order hold).
+    locate_switches : bool
+        True (default): every stick/slip switch is located on the step's
+        closed-form solution and the step is split there, so that each
+        piece has a fixed stick/slip pattern. False (``"linear"`` hold
+        only): the joint law is the return mapping at the step end, switches
+        fall at step ends.
+    n_modes : int or None
+        None (default): all modes (the linear part is exact). An int: a
+        reduced basis of the lowest `n_modes` stuck modes, the static
+        responses to unit joint forces (``K_s^-1 b_j``) and the release
+        shape ``x0``, mass-orthonormalised (Galerkin projection; see *Notes*).
+
+    Notes
+    -----
+    **Propagation.** In balanced state coordinates (``_phase._Mapping``)
+    ``z' = A z + G y`` with ``A = W diag(lambda) W^-1`` decomposed once; the
+    modal state ``q = W^-1 z`` obeys ``q' = lambda q + H y``, ``H = W^-1 G``.
+    With ``y(tau) = sum_k a_k tau^k / k!`` on a step starting at ``tau = 0``::
+
+        q(tau) = phi_0(lambda tau) q(0) + sum_k tau^(k+1) phi_(k+1)(lambda tau) H a_k
+
+    with ``phi_0(z) = e^z``, ``phi_(k+1)(z) = (phi_k(z) - 1/k!) / z``
+    (series for small ``|z|``). Only one of each complex-conjugate pair of
+    modes is kept (real signals are ``2 Re`` of its part). So the linear
+    structure is propagated exactly for the held ``y``; the step is limited
+    by how well the held ``y`` follows the true slider motion, not by the
+    highest mode.
+
+    **Joint law.** With `locate_switches` every piece has a fixed pattern:
+    a stuck joint keeps ``y_j``; a slipping joint (direction ``s_j``) obeys
+    ``y_j = b_j @ x - s_j muN_j / k_j``, imposed at the step end (and, with
+    the cubic hold, ``y_j' = b_j @ x'`` too; ``y_j'`` at the start is the
+    stretch rate). That is a linear system in the slipping joints' unknown
+    coefficients only. After each step the switch functions are checked
+    (stuck: ``muN_j - |f_j|``, slipping: ``s_j b_j @ x'``, both at the ends
+    and, where the derivative changes sign, at the interior extremum, found
+    by root finding); the earliest switch is located with ``brentq`` on the
+    step's closed form and the step is redone up to it. Classification at a
+    switch: a joint at its slip force slips if ``s_j b_j @ x' > 0`` (or, if
+    that is round-off, ``s_j b_j @ x'' > 0``); in this formulation ``x'``
+    and ``x''`` are continuous, so the test does not depend on the pattern.
+    Without `locate_switches` the step end is the return mapping
+    ``y_j = b_j @ x - clip(k_j (b_j @ x - y_j,old), -muN_j, muN_j) / k_j``
+    with ``x`` depending on the new ``y`` through the linear hold: a
+    piecewise-linear system in ``n_joints`` unknowns, solved by active-set
+    (semismooth) Newton.
+
+    **Accuracy.** The only approximation (full basis) is the held ``y``
+    during slip. Measured global orders (extrema, fitted slopes of the error
+    against ``dt``): about 4 for the located cubic hold, 2 for the located
+    linear hold and for the return mapping (see the tests). A switch
+    function that changes sign twice within one step with no interior
+    extremum of the right kind is missed: the step must resolve the
+    stretch motion of the joints.
+
+    **Extrema** (per DOF and per given mode): sign changes of the velocity
+    between step ends, and local minima of ``|v|`` within a step (its
+    derivative changes sign), located by safeguarded Newton on the step's
+    closed form. Oscillations faster than the step are not resolved (their
+    extrema are missed), unlike :class:`~jointdyn.simulate.exact.Exact`,
+    which samples at the highest frequency. Time history at `output_times`:
+    the closed form.
+
+    **Energy.** Friction ``sum_j muN_j |y_j increment|``. Viscous, exact for
+    the propagated motion, from the power balance of the stuck system,
+    ``integral v^T C v = -[0.5 x^T K_s x + 0.5 v^T M v] + integral (b @ v)^T
+    Kd y``, the last integral in closed form per step (moments of ``q`` are
+    ``phi`` functions too). So the residual ``initial - remaining -
+    viscous - friction`` equals ``integral f^T y' dt - sum muN |dy|``: the
+    error of the held joint law, which vanishes with the step at the
+    method's order (only round-off when nothing slips).
+
+    **Reduced basis** (`n_modes`). The basis reproduces the static response
+    to any joint forces and the release shape, so statics, the release state
+    and the rest position are exact; the dynamics is that of the lowest
+    `n_modes` modes (plus the quasi-static response of the others to the
+    joint forces). The linear part is then no longer exact; measure its
+    error against the full basis.
+
+    **Stopping, rest position.** As :class:`~jointdyn.simulate.rk4.RK4`:
+    ``rest_position`` is the all-stuck equilibrium if nothing slips in the
+    last step and the energy certificate of
+    :class:`~jointdyn.simulate._phase.StuckEquilibrium` holds at `t_end`.
+
+    **Decoupled motion.** Directions that no stiffness, damper or joint acts
+    on (undamped rigid-body modes of a free structure) keep their initial
+    value and are removed first, as in the exact method.
+
+    ``result.diagnostics``: ``dt`` (time), ``n_modes`` (complex modes kept),
+    ``n_located`` (switches located), ``condition`` (eigenvector matrix).
+    """
+
+    dt: float | None = None
+    hold: str = "cubic"
+    locate_switches: bool = True
+    n_modes: int | None = None
+
+    name: ClassVar[str] = "stuck-modal"
+
+    def __post_init__(self):
+        if self.dt is not None:
+            object.__setattr__(self, "dt", _validate.positive("dt", self.dt))
+        if not isinstance(self.hold, str):
+            raise TypeError(f"`hold` must be a string, got {type(self.hold).__name__}")
+        if self.hold not in _HOLD_DEGREE:
+            raise ValueError(f"`hold` must be one of {sorted(_HOLD_DEGREE)}, got {self.hold!r}")
+        if not isinstance(self.locate_switches, bool):
+            raise TypeError(f"`locate_switches` must be True or False, got {self.locate_switches!r}")
+        if self.hold == "cubic" and not self.locate_switches:
+            raise ValueError("`hold` 'cubic' needs `locate_switches` True (use hold='linear' for the return mapping)")
+        if self.n_modes is not None:
+            if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, (int, np.integer)):
+                raise TypeError(f"`n_modes` must be an int or None, got {self.n_modes!r}")
+            if self.n_modes < 1:
+                raise ValueError(f"`n_modes` must be at least 1, got {self.n_modes}")
+            object.__setattr__(self, "n_modes", int(self.n_modes))
+
+    def default_dt(self, structure) -> float:
+        """The lowest stuck period of `structure` over :data:`DEFAULT_STEPS_PER_PERIOD` (time)."""
+        stuck = structure.stuck_stiffness() if structure.n_joints else structure.stiffness
+        squares = scipy.linalg.eigvalsh(stuck, structure.mass)
+        positive = squares[squares > 1e-12 * max(float(np.max(squares)), 0.0)]
+        if positive.size:
+            return 2.0 * math.pi / math.sqrt(float(positive[0])) / DEFAULT_STEPS_PER_PERIOD
+        rates = np.abs(scipy.linalg.eigvals(structure.damping, structure.mass))
+        rate = float(np.max(rates))
+        return 1.0 / (DEFAULT_STEPS_PER_PERIOD * rate) if rate > 0 else math.inf
+
+    def integrate(self, model, t_end: float, output_times=None, modes=None) -> TimeResponse:
+        """Integrate `model` from release to `t_end`.
+
+        Called by :func:`jointdyn.simulate.simulate`, which validates the
+        arguments; see there.
+        """
+        return _StuckModalRun(self, model, t_end, output_times, modes).run()
+
+
+# --------------------------------------------------------------------------
+# phi functions
+# --------------------------------------------------------------------------
+def phi_functions(z, order: int) -> np.ndarray:
+    """``phi_0(z) .. phi_order(z)``, shape ``(order + 1,) + z.shape`` (complex).
+
+    ``phi_0(z) = exp(z)``, ``phi_k(z) = sum_j z^j / (j + k)!``, so that
+    ``tau^k phi_k(lambda tau) = integral_0^tau e^(lambda (tau - s)) s^(k-1) / (k-1)! ds``.
+    For ``|z| < 2`` the highest order is summed as a series and the others
+    follow by the stable downward recurrence ``phi_k = z phi_(k+1) + 1/k!``
+    (``phi_0 = exp(z)`` directly);
+    otherwise the upward recurrence ``phi_(k+1) = (phi_k - 1/k!) / z``
+    (its error grows by at most ``order! / 2^order``, 40 for ``order = 7``, at ``|z| = 2``).
+    """
+    z = np.asarray(z, dtype=complex)
+    out = np.empty((order + 1,) + z.shape, dtype=complex)
+    small = np.abs(z) < _TAYLOR_RADIUS
+    every_small = bool(np.all(small))
+    if not every_small:
+        large = ~small
+        zl = z[large]
+        current = np.exp(zl)
+        out[0][large] = current
+        for k in range(order):
+            current = (current - _INVERSE_FACTORIAL[k]) / zl
+            out[k + 1][large] = current
+    if every_small or np.any(small):
+        zs = z if every_small else z[small]
+        radius = float(np.max(np.abs(zs))) if zs.size else 0.0
+        terms = max(int(np.searchsorted(_SERIES_RADIUS, radius)), 1)  # radius^terms / terms! < 1e-24
+        top = np.full(zs.shape, _INVERSE_FACTORIAL[order + terms], dtype=complex)
+        for j in range(terms - 1, -1, -1):
+            top = top * zs + _INVERSE_FACTORIAL[order + j]
+        current = top
+        if every_small:
+            out[order] = top
+            for k in range(order - 1, 0, -1):
+                current = zs * current + _INVERSE_FACTORIAL[k]
+                out[k] = current
+            out[0] = np.exp(zs)
+        else:
+            out[order][small] = top
+            for k in range(order - 1, 0, -1):
+                current = zs * current + _INVERSE_FACTORIAL[k]
+                out[k][small] = current
+            out[0][small] = np.exp(zs)
+    return out
+
+
+# --------------------------------------------------------------------------
+# coordinates
+# --------------------------------------------------------------------------
+def _symmetric(matrix):
+    return 0.5 * (matrix + matrix.T)
+
+
+def _decoupled(structure: Structure, x0):
+    """``(basis, offset, internal structure, internal x0)`` without the motions nothing acts on.
+
+    Directions ``u`` with ``K u = C u = 0`` and ``b_j @ u = 0`` keep their
+    mass-weighted coordinate (zero initial velocity); ``x = offset + Q eta``
+    with ``Q`` spanning their mass-orthogonal complement (as in the exact
+    method).
+    """
+    n = structure.n_dof
+    blocks = [
+        block / np.max(np.abs(block))
+        for block in (structure.stiffness, structure.damping, structure.connections.reshape(-1, n))
+        if block.size and np.any(block)
+    ]
+    free = scipy.linalg.null_space(np.vstack(blocks), rcond=1e-12) if blocks else np.eye(n)
+    if free.shape[1] == 0 or free.shape[1] == n:
+        return np.eye(n), np.zeros(n), structure, np.array(x0, dtype=float)
+    mass = structure.mass
+    basis = scipy.linalg.null_space(free.T @ mass)
+    return _project(structure, basis, x0)
+
+
+def _project(structure: Structure, basis, x0):
+    """Galerkin projection on `basis` (columns): ``x = offset + basis @ eta``."""
+    mass = structure.mass
+    reduced_mass = _symmetric(basis.T @ mass @ basis)
+    eta0 = np.linalg.solve(reduced_mass, basis.T @ mass @ x0)
+    offset = np.asarray(x0, dtype=float) - basis @ eta0
+    internal = Structure(
+        mass=reduced_mass,
+        stiffness=_symmetric(basis.T @ structure.stiffness @ basis),
+        damping=_symmetric(basis.T @ structure.damping @ basis),
+        joints=structure.joints,
+        connections=structure.connections.reshape(-1, structure.n_dof) @ basis,
+        name=structure.name,
+    )
+    return basis, offset, internal, eta0
+
+
+def _reduced_basis(structure: Structure, x0, n_modes: int):
+    """Lowest `n_modes` stuck modes, static joint responses and `x0`, mass-orthonormal (columns).
+
+    The static responses ``K_s^-1 b_j`` make the basis reproduce the static
+    response to any joint forces exactly (the Galerkin solution of a
+    positive definite problem whose solution lies in the subspace), so the
+    release state, the slider equilibria and the rest position are those of
+    the full model.
+    """
+    n = structure.n_dof
+    stiffness = structure.stuck_stiffness() if structure.n_joints else structure.stiffness
+    mass = structure.mass
+    _, shapes = scipy.linalg.eigh(stiffness, mass, subset_by_index=[0, min(n_modes, n) - 1])
+    try:
+        factor = scipy.linalg.cho_factor(stiffness)
+    except np.linalg.LinAlgError:
+        raise ValueError("`n_modes` needs a positive definite stuck stiffness (a supported structure)") from None
+    static = scipy.linalg.cho_solve(factor, structure.connections.reshape(-1, n).T)
+    columns = np.column_stack([shapes, static, np.asarray(x0, dtype=float)])
+    norms = np.linalg.norm(columns, axis=0)
+    columns = columns[:, norms > 0.0] / norms[norms > 0.0]
+    # with L^T columns = U S V^T, columns V S^-1 is mass-orthonormal; drop dependent directions
+    _, singular, vt = np.linalg.svd(np.linalg.cholesky(mass).T @ columns, full_matrices=False)
+    keep = singular > 1e-10 * singular[0]
+    return columns @ (vt[keep].T / singular[keep])
+
+
+class _StuckModes:
+    """The stuck system in complex modal coordinates (one of each conjugate pair).
+
+    Attributes
+    ----------
+    lam : ndarray (m,)
+        Kept eigenvalues (1/time).
+    input : ndarray (m, n_joints)
+        ``H``: modal forcing per unit slider displacement.
+    to_internal : ndarray (n, m)
+        ``x = Re(to_internal @ q)`` in internal coordinates (factor 2 of the
+        conjugate pairs included).
+    """
+
+    def __init__(self, structure: Structure, joints: _phase.JointArrays):
+        n = structure.n_dof
+        stiffness = structure.stuck_stiffness() if joints.n_joints else structure.stiffness
+        mapping = _phase._Mapping(np.linalg.cholesky(structure.mass), structure.damping, stiffness)
+        self.mapping = mapping
+        a = mapping.state_matrix()
+        lam, vectors = np.linalg.eig(a)
+        condition = float(np.linalg.cond(vectors))
+        if not np.isfinite(condition) or condition > CONDITION_LIMIT:
+            raise ValueError(
+                f"stuck-modal integration: the all-stuck system is (nearly) defective (eigenvector condition "
+                f"number {condition:.3g} > {CONDITION_LIMIT:g}: a critically damped mode, or rigid-body motion "
+                f"that a joint loads without damping); use method='exact'"
+            )
+        self.condition = condition
+        inverse = np.linalg.inv(vectors)
+        keep = lam.imag >= 0.0  # LAPACK returns exact conjugate pairs and exactly real eigenvalues
+        weight = np.where(lam[keep].imag > 0.0, 2.0, 1.0)
+        self.lam = lam[keep]
+        displacement_part = mapping.to_physical @ vectors[:n, keep]
+        self.to_internal = displacement_part * weight[None, :]
+        joint_load = joints.connections.T * joints.stiffness[None, :]  # B^T Kd, (n, n_joints)
+        forcing = np.vstack([np.zeros((n, joints.n_joints)), (mapping.to_physical.T @ joint_load) / mapping.scale[:, None]])
+        self.input = (inverse @ forcing)[keep]
+        self._inverse = inverse[keep]
+        self.m = int(np.count_nonzero(keep))
+        self.max_rate = float(np.max(np.abs(lam))) if lam.size else 0.0
+
+    def state(self, displacement, velocity) -> np.ndarray:
+        """Modal state (kept part) of internal displacement and velocity."""
+        return self._inverse @ self.mapping.state(displacement, velocity)
+
+
+@dataclass
+class _Coefficients:
+    """Step functions of one step length ``tau``, per kept mode (complex).
+
+    ``gamma[k] = tau^(k+1) phi_(k+1)(lambda tau)`` (response at ``tau`` to
+    the input ``tau^k / k!``), ``moment_free[r] = tau^(r+1) phi_(r+1)``,
+    ``moment_forced[r][k] = tau^(r+k+2) phi_(r+k+2)`` (the convolutions
+    ``(u_r * q)(tau)`` of the free and forced parts, ``u_r = tau^r / r!``).
+    """
+
+    tau: float
+    exp: np.ndarray
+    gamma: np.ndarray
+    moment_free: np.ndarray
+    moment_forced: np.ndarray
+    blocks: dict | None = None
+
+
+# --------------------------------------------------------------------------
+# roots on a step
+# --------------------------------------------------------------------------
+def _hermite_guess(f0, f1, d0, d1, width):
+    """First sign change of the cubic Hermite interpolant (ends ``f``, slopes ``d``) on ``[0, width]``.
+
+    A starting point for Newton's method (linear interpolation between the
+    21 sample points; the middle where the interpolant does not change sign).
+    """
+    h00, h10, h01, h11 = _HERMITE
+    values = h00 * f0 + h10 * (d0 * width) + h01 * f1 + h11 * (d1 * width)  # (21, k)
+    change = np.signbit(values[1:]) != np.signbit(values[:-1])
+    first = np.argmax(change, axis=0)
+    k = np.arange(values.shape[1])
+    a, b = values[first, k], values[first + 1, k]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fraction = np.where(a != b, a / (a - b), 0.5)
+    sigma = (first + np.clip(fraction, 0.0, 1.0)) / (values.shape[0] - 1)
+    return np.where(np.any(change, axis=0), sigma, 0.5) * width
+
+
+def _newton_bracketed(evaluate, lo, hi, f_lo, f_hi, guess, xtol, max_iter=100, brackets=False):
+    """Roots of ``f`` in brackets ``[lo, hi]`` (``f_lo * f_hi <= 0``), Newton from `guess`, bisection as safeguard.
+
+    ``evaluate(t, index) -> (f, f')`` for the brackets `index`; a zero end
+    value is the root. Like :func:`~jointdyn.simulate._phase.refine_roots`
+    (a Newton step is taken only if it stays in the bracket and at least
+    halves the previous step), but started from a guess: a step's Hermite
+    interpolant usually puts it within a few digits of the root. With
+    `brackets`, also returns the final brackets ``(root, lo, hi)`` (after
+    `max_iter` evaluations at most).
+    """
+    lo = np.array(lo, dtype=float)
+    hi = np.array(hi, dtype=float)
+    f_lo = np.array(f_lo, dtype=float)
+    f_hi = np.asarray(f_hi, dtype=float)
+    x = np.clip(np.where(np.isfinite(guess), guess, 0.5 * (lo + hi)), lo, hi)
+    xtol = np.broadcast_to(np.asarray(xtol, dtype=float), lo.shape)
+    root = np.where(f_lo == 0.0, lo, np.where(f_hi == 0.0, hi, x))
+    step_old = hi - lo
+    index = np.flatnonzero((f_lo != 0.0) & (f_hi != 0.0))
+    lo[f_lo == 0.0] = hi[f_lo == 0.0] = lo[f_lo == 0.0]
+    lo[f_hi == 0.0] = hi[f_hi == 0.0] = hi[f_hi == 0.0]
+    for _ in range(max_iter):
+        if index.size == 0:
+            break
+        f, df = evaluate(x[index], index)
+        xi, lo_i, hi_i = x[index], lo[index], hi[index]
+        same = np.signbit(f) == np.signbit(f_lo[index])
+        lo_i = np.where(same, xi, lo_i)
+        hi_i = np.where(same, hi_i, xi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = xi - f / df
+        inside = np.isfinite(newton) & (newton > lo_i) & (newton < hi_i)
+        fast = np.abs(newton - xi) <= 0.5 * step_old[index]
+        new = np.where(inside & fast, newton, 0.5 * (lo_i + hi_i))
+        done = (f == 0.0) | (inside & (np.abs(newton - xi) <= xtol[index])) | (hi_i - lo_i <= xtol[index])
+        step_old[index] = np.abs(new - xi)
+        lo[index], hi[index] = lo_i, hi_i
+        root[index] = np.where(f == 0.0, xi, new)
+        x[index] = new
+        finished = index[done]
+        lo[finished] = np.minimum(lo[finished], root[finished])
+        hi[finished] = np.maximum(hi[finished], root[finished])
+        index = index[~done]
+    if brackets:
+        return root, lo, hi
+    return root
+
+
+# --------------------------------------------------------------------------
+# one run
+# --------------------------------------------------------------------------
+class _Segment:
+    """Closed form of one (sub)step from phase-local time 0 to `tau`.
+
+    ``q(t) = phi_0(lambda t) q0 + sum_k t^(k+1) phi_(k+1)(lambda t) g_k``
+    with ``g_k = H a_k`` and the held sliders ``y(t) = sum_k a_k t^k / k!``;
+    ``q1 = q(tau)``, ``u1 = H y(tau)``.
+    """
+
+    __slots__ = ("t0", "tau", "q0", "g", "a", "q1", "u1")
+
+    def __init__(self, tau, q0, g, a, q1):
+        self.t0 = 0.0
+        self.tau = tau
+        self.q0, self.g, self.a, self.q1 = q0, g, a, q1
+        self.u1 = self.input_at(tau)
+
+    def input_at(self, t, derivative: int = 0):
+        """``H y^(derivative)(t)`` (modal input), `t` scalar."""
+        out = np.zeros_like(self.q0)
+        for k in range(derivative, self.g.shape[0]):
+            out = out + self.g[k] * (t ** (k - derivative) * _INVERSE_FACTORIAL[k - derivative])
+        return out
+
+
+class _StuckModalRun:
+    """One integration: coordinates, modal system, stepping and collected output."""
+
+    def __init__(self, method: StuckModal, model, t_end, output_times, modes):
+        self.method = method
+        self.original = model.structure
+        self.t_end = float(t_end)
+        self.n_dof = self.original.n_dof
+        x0 = np.array(model.initial_displacement, dtype=float)
+        basis, offset, structure, eta0 = _decoupled(self.original, x0)
+        if method.n_modes is not None and method.n_modes + structure.n_joints + 1 < structure.n_dof:
+            reduced = _reduced_basis(structure, eta0, method.n_modes)
+            inner, offset_inner, structure, eta0 = _project(structure, reduced, eta0)
+            offset = offset + basis @ offset_inner
+            basis = basis @ inner
+        self.basis, self.offset, self.structure, self.x0 = basis, offset, structure, eta0
+        self.joints = _phase.jenkins_arrays(structure)
+        self.nj = self.joints.n_joints
+        self.degree = _HOLD_DEGREE[method.hold]
+        self.locate = method.locate_switches
+        self.system = _StuckModes(structure, self.joints)
+        modal = self.system
+        blocks = [np.eye(self.n_dof)]
+        if modes is not None:
+            blocks.append(np.asarray(modes, dtype=float).T @ self.original.mass)
+        physical_rows = np.vstack(blocks)
+        self.n_signals = physical_rows.shape[0]
+        self.signal_rows = (physical_rows @ basis) @ modal.to_internal  # (n_signals, m)
+        self.signal_offset = physical_rows @ offset
+        self.stretch_rows = self.joints.connections @ modal.to_internal  # (n_joints, m)
+        self.all_rows = np.vstack([self.stretch_rows, self.signal_rows])
+        self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
+        stuck = structure.stuck_stiffness() if self.nj else structure.stiffness
+        self.stiffness_stuck = stuck
+        squares = scipy.linalg.eigvalsh(stuck, structure.mass)
+        self.omega_ref = math.sqrt(max(float(np.max(squares)), 0.0)) or (modal.max_rate or 1.0)
+        self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
+        self.signal_noise = 1e3 * EPS * self.omega_ref * self.x_ref * np.sum(np.abs(physical_rows), axis=1)
+        #: round-off level of the stretch rates (length/time)
+        self.rate_tolerance = 1e3 * EPS * self.omega_ref * self.x_ref * np.sum(np.abs(self.joints.connections), axis=1)
+
+    # -- step functions -----------------------------------------------------
+    def _coefficients(self, tau) -> _Coefficients:
+        p = self.degree
+        orders = 2 * p + 1
+        ph = phi_functions(self.system.lam * tau, orders)
+        powers = tau ** np.arange(orders + 1)
+        gamma = np.array([powers[k + 1] * ph[k + 1] for k in range(p + 1)])
+        moment_free = np.array([powers[r + 1] * ph[r + 1] for r in range(p)])
+        moment_forced = np.array([[powers[r + k + 2] * ph[r + k + 2] for k in range(p + 1)] for r in range(p)])
+        return _Coefficients(float(tau), ph[0], gamma, moment_free, moment_forced)
+
+    def _unknown_orders(self):
+        return (1,) if self.degree == 1 else (2, 3)
+
+    def _blocks(self, coef: _Coefficients, joints=None):
+        """``{k: (S_k, D_k)}``: end stretch and rate per unit hold coefficient ``a_k``.
+
+        ``S_k = Re(R_s diag(gamma_k) H)``, ``D_k = Re(R_s diag(lambda gamma_k) H)``,
+        restricted to rows and columns `joints` (None: all).
+        """
+        lam = self.system.lam
+        rows = self.stretch_rows if joints is None else self.stretch_rows[joints]
+        forcing = self.system.input if joints is None else self.system.input[:, joints]
+        return {
+            k: (np.real((rows * coef.gamma[k]) @ forcing), np.real((rows * (lam * coef.gamma[k])) @ forcing))
+            for k in self._unknown_orders()
+        }
+
+    # -- solving one step -----------------------------------------------------
+    def _solve_pattern(self, q0, y0, rate0, status, coef: _Coefficients, full_blocks=None) -> _Segment:
+        """Step with the pattern `status` fixed: hold coefficients and end state.
+
+        Linear hold, unknown ``c1 = a1 tau``: ``(I - S_1 / tau) c1 = s_base - s muN/k - y0``.
+        Cubic hold (``a1 = y0'``: the stretch rate of the slipping joints),
+        unknowns ``c2 = a2 tau^2 / 2``, ``c3 = a3 tau^3 / 6`` from
+        ``y(tau) = s(tau) - s muN / k`` and ``tau y'(tau) = tau s'(tau)``.
+        """
+        modal = self.system
+        p = self.degree
+        tau = coef.tau
+        joints = self.joints
+        a = np.zeros((p + 1, self.nj))
+        a[0] = y0
+        slip = np.flatnonzero(status)
+        if p == 3:
+            a[1, slip] = rate0[slip]
+        known = 1 if p == 1 else 2
+        g = np.zeros((p + 1, modal.m), dtype=complex)
+        g[0] = modal.input @ y0
+        base = coef.exp * q0 + coef.gamma[0] * g[0]
+        if slip.size:
+            forcing = modal.input[:, slip]
+            if p == 3:
+                g[1] = forcing @ a[1, slip]
+                base = base + coef.gamma[1] * g[1]
+            rows = self.stretch_rows[slip]
+            s_base = np.real(rows @ base)
+            target = s_base - status[slip] * joints.slip_force[slip] / joints.stiffness[slip]
+            if full_blocks is not None:
+                blocks = {k: (s_k[np.ix_(slip, slip)], d_k[np.ix_(slip, slip)]) for k, (s_k, d_k) in full_blocks.items()}
+            else:
+                blocks = self._blocks(coef, slip)
+            eye = np.eye(slip.size)
+            if p == 1:
+                c1 = np.linalg.solve(eye - blocks[1][0] / tau, target - a[0, slip])
+                a[1, slip] = c1 / tau
+            else:
+                rate_base = np.real(rows @ (modal.lam * base))
+                (s2, d2), (s3, d3) = blocks[2], blocks[3]
+                matrix = np.block([
+                    [eye - 2.0 * s2 / tau**2, eye - 6.0 * s3 / tau**3],
+                    [2.0 * eye - 2.0 * d2 / tau, 3.0 * eye - 6.0 * d3 / tau**2],
+                ])
+                rhs = np.concatenate([target - a[0, slip] - a[1, slip] * tau, tau * (rate_base - a[1, slip])])
+                c = np.linalg.solve(matrix, rhs)
+                a[2, slip] = 2.0 * c[: slip.size] / tau**2
+                a[3, slip] = 6.0 * c[slip.size :] / tau**3
+            for k in range(known, p + 1):
+                g[k] = forcing @ a[k, slip]
+                base = base + coef.gamma[k] * g[k]
+        return _Segment(tau, q0, g, a, base)
+
+    def _solve_return_mapping(self, q0, y0, active, coef: _Coefficients):
+        """Linear hold, return mapping at the step end, by active-set (semismooth) Newton.
+
+        Unknown: the slider increments ``d`` (linear hold ``a_1 = d / tau``);
+        the end stretch is ``s = s_base + S_1 d / tau``. On the active set
+        (joints over their slip force) ``d_j = s_j - s_j muN_j / k_j - y_j``,
+        elsewhere ``d_j = 0``; the set is updated from the trial forces until
+        it repeats (finite for this piecewise-linear system unless it
+        cycles, which raises). Returns ``(segment, active)``, `active` the
+        slip sign or 0 per joint.
+        """
+        modal = self.system
+        joints = self.joints
+        tau = coef.tau
+        g0 = modal.input @ y0
+        base = coef.exp * q0 + coef.gamma[0] * g0
+        s_base = np.real(self.stretch_rows @ base)
+        s1_full = coef.blocks[1][0]
+        seen = set()
+        for _ in range(2 * self.nj + 5):
+            idx = np.flatnonzero(active)
+            delta = np.zeros(self.nj)
+            if idx.size:
+                target = s_base[idx] - active[idx] * joints.slip_force[idx] / joints.stiffness[idx] - y0[idx]
+                delta[idx] = np.linalg.solve(np.eye(idx.size) - s1_full[np.ix_(idx, idx)] / tau, target)
+            trial = joints.stiffness * (s_base + s1_full @ delta / tau - y0)
+            new = np.where(np.abs(trial) > joints.slip_force * (1.0 + 1e-12), np.sign(trial), 0).astype(int)
+            if np.array_equal(new, active):
+                break
+            key = new.tobytes()
+            if key in seen:
+                raise RuntimeError("stuck-modal integration: the return mapping's active set cycles; reduce `dt`")
+            seen.add(key)
+            active = new
+        else:
+            raise RuntimeError("stuck-modal integration: the return mapping did not converge; reduce `dt`")
+        a = np.zeros((2, self.nj))
+        a[0] = y0
+        a[1] = delta / tau
+        g = np.zeros((2, modal.m), dtype=complex)
+        g[0] = g0
+        idx = np.flatnonzero(active)
+        if idx.size:
+            g[1] = modal.input[:, idx] @ a[1, idx]
+        return _Segment(tau, q0, g, a, base + coef.gamma[1] * g[1]), active
+
+    # -- closed-form evaluation ----------------------------------------------
+    def _modal(self, seg: _Segment, t, max_order: int):
+        """``[w_0 .. w_max]``, each (m, len(t)), with ``signal^(d)(t) = Re(R @ w_d)``.
+
+        ``w_0 = q``; ``w_d = lambda c_d`` with ``c_1 = q``,
+        ``c_(d+1) = lambda c_d + H y^(d-1)(t)`` (``q' = lambda q + H y``).
+        """
+        lam = self.system.lam[:, None]
+        p = seg.g.shape[0] - 1
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        tt = t[None, :]
+        ph = phi_functions(lam * tt, p + 1)
+        q = ph[0] * seg.q0[:, None]
+        power = tt
+        for k in range(p + 1):
+            q = q + power * ph[k + 1] * seg.g[k][:, None]
+            power = power * tt
+        out = [q]
+        c = q
+        for d in range(1, max_order + 1):
+            if d > 1:
+                u = np.zeros_like(q)
+                for k in range(d - 2, p + 1):
+                    u = u + seg.g[k][:, None] * (tt ** (k - d + 2) * _INVERSE_FACTORIAL[k - d + 2])
+                c = lam * c + u
+            out.append(lam * c)
+        return out
+
+    def _observe(self, seg, rows, t, max_order):
+        """``signal^(d)(t_k)`` of row ``rows[k]`` for ``d = 0 .. max_order``, shape (max_order + 1, k)."""
+        w = self._modal(seg, t, max_order)
+        return np.array([np.real(np.einsum("km,mk->k", rows, wd)) for wd in w])
+
+    def _end(self, seg: _Segment):
+        """At the segment end: stretch, rate and acceleration of the joints; rate and acceleration of the signals."""
+        return self._values(seg.q1, seg.u1)
+
+    def _values(self, q, u):
+        lam = self.system.lam
+        out = np.real(self.all_rows @ np.column_stack([q, lam * q, lam * (lam * q + u)]))
+        nj = self.nj
+        return out[:nj, 0], out[:nj, 1], out[:nj, 2], out[nj:, 1], out[nj:, 2]
+
+    # -- switches -------------------------------------------------------------
+    def _classify(self, forces, rate, accel, status):
+        """Pattern after a step: a joint at its slip force slips iff it moves outward.
+
+        Outward: ``s_j b_j @ v > 0``, or, if that is round-off, ``s_j b_j @ a > 0``.
+        Both are continuous here (the forces are), so the test does not
+        depend on the pattern being chosen.
+        """
+        joints = self.joints
+        sigma = np.where(status != 0, status, np.where(forces >= 0.0, 1, -1))
+        outward_rate = sigma * rate
+        outward_accel = sigma * accel
+        clear_rate = np.abs(outward_rate) > self.rate_tolerance
+        clear_accel = np.abs(outward_accel) > self.rate_tolerance * self.omega_ref
+        outward = np.where(clear_rate, outward_rate > 0, outward_accel > 0)
+        decided = clear_rate | clear_accel  # else every test is round-off: keep the state
+        at_limit = np.abs(forces) >= joints.slip_force * (1.0 - _FORCE_TOLERANCE)
+        new = status.copy()
+        start = (status == 0) & at_limit & outward & decided
+        new[start] = sigma[start]
+        new[(status != 0) & ~outward & decided] = 0
+        return new
+
+    def _first_switch(self, seg: _Segment, y0, status, start, end):
+        """Earliest switch inside `seg` (pattern fixed), or None: ``(tau, joint, new state)``.
+
+        Per joint a function ``F`` that is negative while the joint's state
+        is consistent: ``s f_j - muN_j`` for a stuck joint (each sign ``s``),
+        ``-s_j b_j @ v`` for a slipping one, i.e. ``F = alpha * stretch^(o) + beta``
+        with ``o`` 0 or 1. A switch is where ``F`` first becomes positive:
+        bracketed by the end values, or, where ``F'`` changes sign from + to
+        - and the cubic Hermite estimate from the end values may reach zero,
+        by the interior maximum (root of ``F'``). All roots by vectorised
+        safeguarded Newton from a Hermite guess (:func:`_newton_bracketed`).
+        `start`, `end`: (stretch, rate, acceleration) of every joint.
+        """
+        joints = self.joints
+        tau = seg.tau
+        kd, mun = joints.stiffness, joints.slip_force
+        # fast exit: nothing over its limit at the end, no extremum of a switch function inside
+        is_stuck = status == 0
+        force1 = np.abs(kd * (end[0] - y0)) - mun
+        outward1 = status * end[1]
+        if not (
+            np.any(is_stuck & ((force1 > _FORCE_TOLERANCE * mun) | (start[1] * end[1] < 0.0)))
+            or np.any(~is_stuck & ((outward1 < self.rate_tolerance) | (status * start[2] * (status * end[2]) < 0.0)))
+        ):
+            return None
+        stuck = np.flatnonzero(is_stuck)
+        slip = np.flatnonzero(~is_stuck)
+        joint = np.concatenate([stuck, stuck, slip])
+        order = np.concatenate([np.zeros(2 * stuck.size, dtype=int), np.ones(slip.size, dtype=int)])
+        sign = np.concatenate([np.ones(stuck.size), -np.ones(stuck.size), status[slip].astype(float)])
+        alpha = np.where(order == 0, sign * kd[joint], -sign)
+        beta = np.where(order == 0, -(sign * kd[joint] * y0[joint] + mun[joint]), 0.0)
+        new_state = np.where(order == 0, sign, 0.0).astype(int)
+        derivs0 = np.array(start[:3])[:, joint]  # (3, n_candidates): stretch, rate, accel
+        derivs1 = np.array(end[:3])[:, joint]
+        pick = (order, np.arange(joint.size))
+        f0 = alpha * derivs0[pick] + beta
+        f1 = alpha * derivs1[pick] + beta
+        d0 = alpha * derivs0[order + 1, np.arange(joint.size)]
+        d1 = alpha * derivs1[order + 1, np.arange(joint.size)]
+        tol = np.where(order == 0, _FORCE_TOLERANCE * mun[joint], self.rate_tolerance[joint])
+        slope_tol = np.where(order == 0, kd[joint] * self.rate_tolerance[joint], self.rate_tolerance[joint] * self.omega_ref)
+        rows = self.stretch_rows[joint]
+        xtol = 4 * EPS * (seg.t0 + tau) + 1e-300
+
+        def evaluate(t, index, derivative=0):
+            """``F^(derivative)`` and ``F^(derivative+1)`` of candidates `index` at `t`."""
+            o = order[index] + derivative
+            obs = self._observe(seg, rows[index], t, int(np.max(o, initial=0)) + 1)
+            k = np.arange(index.size)
+            first = alpha[index] * obs[o, k] + (beta[index] if derivative == 0 else 0.0)
+            return first, alpha[index] * obs[o + 1, k]
+
+        hi = np.where(f1 > tol, tau, np.nan)
+        f_hi = f1.copy()
+        tangent = ~(f1 > tol) & (d0 > slope_tol) & (d1 < -slope_tol)
+        tangent &= self._may_reach(f0, f1, d0 * tau, d1 * tau)
+        if np.any(tangent):
+            idx = np.flatnonzero(tangent)
+            t_max = _newton_bracketed(
+                lambda t, i: evaluate(t, idx[i], 1), np.zeros(idx.size), np.full(idx.size, tau),
+                d0[idx], d1[idx], tau * d0[idx] / (d0[idx] - d1[idx]), xtol,
+            )
+            peak, _ = evaluate(t_max, idx)
+            over = peak > tol[idx]
+            hi[idx[over]] = t_max[over]
+            f_hi[idx[over]] = peak[over]
+        cand = np.flatnonzero(np.isfinite(hi))
+        if cand.size == 0:
+            return None
+        lo = np.zeros(cand.size)
+        fa = f0[cand].copy()
+        ambiguous = fa > -tol[cand]
+        if np.any(ambiguous):
+            # At the limit at the start, within round-off (just switched, or a flat start
+            # such as a release from static equilibrium). If F first moves clearly below
+            # zero, bracket from there (geometric scan); if it never does, the switch is
+            # where it leaves zero: bracket from the start, taking F(0) as not positive.
+            amb = np.flatnonzero(ambiguous)
+            fractions = 2.0 ** -np.array([40.0, 32.0, 26.0, 20.0, 16.0, 13.0, 10.0, 8.0, 6.0, 4.0, 3.0, 2.0, 1.0])
+            times = (hi[cand[amb]][:, None] * fractions[None, :]).ravel()
+            values, _ = evaluate(times, np.repeat(cand[amb], fractions.size))
+            below = values.reshape(amb.size, fractions.size) < -tol[cand[amb]][:, None]
+            found = np.any(below, axis=1)
+            first = np.argmax(below, axis=1)
+            lo[amb[found]] = hi[cand[amb[found]]] * fractions[first[found]]
+            fa[amb[found]] = values.reshape(amb.size, fractions.size)[found, first[found]]
+            fa[amb[~found]] = -0.0
+        fb = f_hi[cand]
+        valid = (fa <= 0.0) & (fb > 0.0)
+        if not np.any(valid):
+            return None
+        cand, lo, fa, fb = cand[valid], lo[valid], fa[valid], fb[valid]
+        fa = np.where(fa == 0.0, -np.finfo(float).tiny, fa)
+        whole = (lo == 0.0) & (hi[cand] == tau)
+        guess = np.where(
+            whole,
+            _hermite_guess(f0[cand], f1[cand], d0[cand], d1[cand], tau),
+            lo + (hi[cand] - lo) * fa / (fa - fb),
+        )
+        # only the earliest root matters: refine all a little, then those that may come first
+        roots, lo, up = _newton_bracketed(
+            lambda t, i: evaluate(t, cand[i]), lo, hi[cand], fa, fb, guess, xtol, max_iter=3, brackets=True
+        )
+        first = lo < np.min(up)
+        first[np.argmin(up)] = True
+        if np.any(up[first] - lo[first] > xtol):
+            cand, lo, up, roots = cand[first], lo[first], up[first], roots[first]
+            f_lo, _ = evaluate(lo, cand)
+            f_up, _ = evaluate(up, cand)
+            open_ = (up - lo > xtol) & (f_lo * f_up < 0.0)
+            if np.any(open_):
+                idx = np.flatnonzero(open_)
+                roots[idx] = _newton_bracketed(
+                    lambda t, i: evaluate(t, cand[idx[i]]), lo[idx], up[idx], f_lo[idx], f_up[idx], roots[idx], xtol
+                )
+        best = int(np.argmin(roots))
+        k = int(cand[best])
+        return float(roots[best]), int(joint[k]), int(new_state[k])
+
+    @staticmethod
+    def _may_reach(f0, f1, d0, d1):
+        """Whether the cubic Hermite interpolant of ``f`` (``d = tau f'`` at the ends) may reach 0.
+
+        The margin covers the interpolation error of an under-resolved step
+        generously (a false positive costs one root search).
+        """
+        h00, h10, h01, h11 = _HERMITE
+        estimate = np.max(h00 * f0 + h10 * d0 + h01 * f1 + h11 * d1, axis=0)
+        return estimate >= 0.5 * np.maximum(f0, f1) - 0.25 * np.abs(d1 - d0)
+
+    def _truncate(self, seg: _Segment, tau):
+        """The segment cut at `tau` (its closed form holds up to there)."""
+        out = _Segment.__new__(_Segment)
+        out.t0, out.tau, out.q0, out.g, out.a = seg.t0, tau, seg.q0, seg.g, seg.a
+        out.q1 = self._modal(seg, np.array([tau]), 0)[0][:, 0]
+        out.u1 = seg.input_at(tau)
+        return out
+
+    # -- the run -------------------------------------------------------------
+    def run(self) -> TimeResponse:
+        start_clock = time.perf_counter()
+        method = self.method
+        structure = self.structure
+        joints = self.joints
+        modal = self.system
+        nj = self.nj
+        dt = method.dt if method.dt is not None else method.default_dt(self.original)
+        n_grid = max(1, int(math.ceil(self.t_end / dt))) if math.isfinite(dt) else 1000
+        h = self.t_end / n_grid
+        x = self.x0.copy()
+        v = np.zeros_like(x)
+        y = structure.release_sliders(x) if nj else np.zeros(0)
+        initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, y))
+        stuck_energy_0 = 0.5 * float(x @ self.stiffness_stuck @ x)
+        q = modal.state(x, v)
+        regular = self._coefficients(h)
+        if nj:
+            regular.blocks = self._blocks(regular)
+        stretch, rate, accel, signal_v, signal_a = self._values(q, modal.input @ y)
+        status = np.zeros(nj, dtype=int)
+        if self.locate and nj:
+            status = self._classify(joints.stiffness * (stretch - y), rate, accel, status)
+        events = [JointEvent(0.0, int(j), "slip", int(status[j])) for j in np.flatnonzero(status)]
+        active = status.copy()  # return mapping: slip sign in the last step
+        carry = np.sign(np.where(np.abs(signal_v) > self.signal_noise, signal_v, signal_a))
+        self.ext_times = [[] for _ in range(self.n_signals)]
+        self.ext_values = [[] for _ in range(self.n_signals)]
+        history = self._history_start()
+        friction = work = 0.0
+        n_steps = n_located = stalls = 0
+        t = 0.0
+        k = 0
+        while k < n_grid:
+            t_grid = self.t_end if k + 1 == n_grid else (k + 1) * h
+            on_grid = t == k * h
+            coef = regular if on_grid else self._coefficients(t_grid - t)
+            switch = None
+            reached = True
+            if self.locate:
+                seg = self._solve_pattern(q, y, rate, status, coef, regular.blocks if on_grid else None)
+                end = self._end(seg)
+                if nj:
+                    switch = self._first_switch(seg, y, status, (stretch, rate, accel), end)
+                if switch is not None:
+                    root, joint, new_state = switch
+                    n_located += 1
+                    if root <= 1e-12 * coef.tau:  # switch at the start: no step
+                        stalls += 1
+                        if stalls > 4 * nj + 10:
+                            raise RuntimeError(f"stuck-modal integration makes no progress at t = {t:.17g}")
+                        new = status.copy()
+                        new[joint] = new_state
+                        events += self._events(t, status, new)
+                        status = new
+                        continue
+                    if root < coef.tau * (1.0 - 1e-12):
+                        # cut the step at the switch: its closed form holds up to there and
+                        # the switch function is zero at the new step end
+                        coef = self._coefficients(root)
+                        seg = self._truncate(seg, root)
+                        end = self._end(seg)
+                        reached = False
+                held_y = np.where(status != 0, self._held(seg), y)
+                new_y = held_y.copy()
+                if not reached:
+                    # the held sliders are off the slip condition by the hold error at an
+                    # interior point: put the slipping ones back on it (a jump of that order)
+                    slip = status != 0
+                    new_y[slip] = end[0][slip] - status[slip] * joints.slip_force[slip] / joints.stiffness[slip]
+            else:
+                before = active
+                seg, active = self._solve_return_mapping(q, y, active, coef)
+                end = self._end(seg)
+                new_y = held_y = y + seg.a[1] * seg.tau
+            seg.t0 = t
+            stalls = 0
+            n_steps += 1
+            work += self._work(seg, coef, stretch, end[0], y, held_y)
+            if nj:
+                friction += float(joints.slip_force @ np.abs(new_y - y))
+            carry = self._extrema(seg, carry, signal_v, signal_a, end[3], end[4])
+            self._history_segment(history, seg, final=reached and k + 1 == n_grid)
+            if reached:
+                k += 1
+                t = t_grid
+            else:
+                t = t + seg.tau
+            q = seg.q1
+            if np.array_equal(new_y, held_y):
+                stretch, rate, accel, signal_v, signal_a = end
+            else:  # the sliders jumped: the accelerations follow
+                stretch, rate, accel, signal_v, signal_a = self._values(q, modal.input @ new_y)
+            y = new_y
+            if self.locate and nj:
+                new = self._classify(joints.stiffness * (stretch - y), rate, accel, status)
+                if switch is not None:
+                    new[switch[1]] = switch[2]
+                events += self._events(t, status, new)
+                status = new
+            elif nj:
+                events += self._events(t, before, active)
+        x, v = self._internal(q)
+        remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, y))
+        stuck_energy_1 = 0.5 * float(x @ self.stiffness_stuck @ x) + 0.5 * float(v @ structure.mass @ v)
+        energy = EnergyAccount(
+            initial=initial_energy, remaining=remaining, viscous=stuck_energy_0 - stuck_energy_1 + work,
+            friction=friction,
+        )
+        still = not np.any(status) if self.locate else not np.any(active)
+        rest_position = None
+        if still:
+            certified = _phase.StuckEquilibrium(structure, joints).certify(x, v, y)
+            if certified is not None:
+                rest_position = self.offset + self.basis @ certified
+                rest_position.setflags(write=False)
+        extrema = tuple(self._freeze(i) for i in range(self.n_dof))
+        modal_extrema = None
+        if self.n_signals > self.n_dof:
+            modal_extrema = tuple(self._freeze(i) for i in range(self.n_dof, self.n_signals))
+        time_, displacement, velocity = self._history_arrays(history)
+        final_sliders = np.array(y, dtype=float)
+        final_sliders.setflags(write=False)
+        return TimeResponse(
+            method=self.method.name,
+            dof_names=self.original.dof_names,
+            t_end=self.t_end,
+            extrema=extrema,
+            events=tuple(events),
+            rest_position=rest_position,
+            final_sliders=final_sliders,
+            energy=energy,
+            time=time_,
+            displacement=displacement,
+            velocity=velocity,
+            modal_extrema=modal_extrema,
+            n_steps=n_steps,
+            wall_time_s=time.perf_counter() - start_clock,
+            diagnostics={"dt": h, "n_modes": modal.m, "n_located": n_located, "condition": modal.condition},
+        )
+
+    # -- helpers of the run -------------------------------------------------
+    @staticmethod
+    def _held(seg: _Segment):
+        """Held slider positions at the segment end (length)."""
+        return sum(seg.a[k] * (seg.tau**k * _INVERSE_FACTORIAL[k]) for k in range(seg.a.shape[0]))
+
+    def _internal(self, q):
+        """Internal displacement and velocity of the modal state."""
+        to_internal = self.system.to_internal
+        return np.real(to_internal @ q), np.real(to_internal @ (self.system.lam * q))
+
+    @staticmethod
+    def _events(t, old, new):
+        out = []
+        for j in np.flatnonzero(new != old):
+            if old[j] != 0:
+                out.append(JointEvent(t, int(j), "stick", 0))
+            if new[j] != 0:
+                out.append(JointEvent(t, int(j), "slip", int(new[j])))
+        return out
+
+    def _work(self, seg: _Segment, coef: _Coefficients, s0, s1, y0, y1):
+        """``integral_0^tau (b @ v)^T Kd y dt`` on the segment, closed form (energy).
+
+        By parts, ``[s^T Kd y] - integral s^T Kd y'``, with ``y' = sum_(k>=1)
+        a_k t^(k-1) / (k-1)!`` and the moments ``mu_j = integral t^j / j! q dt
+        = sum_r (-1)^r tau^(j-r) / (j-r)! (u_r * q)(tau)`` (``u_r = t^r / r!``,
+        ``*`` convolution, see :class:`_Coefficients`).
+        """
+        if not self.nj:
+            return 0.0
+        kd = self.joints.stiffness
+        total = float(kd @ (s1 * y1 - s0 * y0))
+        p = seg.a.shape[0] - 1
+        moving = np.flatnonzero(np.any(seg.a[1:] != 0.0, axis=0))
+        if moving.size == 0:
+            return total
+        tau = seg.tau
+        conv = []
+        for r in range(p):
+            c = coef.moment_free[r] * seg.q0
+            for k in range(p + 1):
+                c = c + coef.moment_forced[r][k] * seg.g[k]
+            conv.append(c)
+        rows = self.stretch_rows[moving]
+        for k in range(1, p + 1):
+            j = k - 1
+            mu = sum(((-1) ** r) * tau ** (j - r) * _INVERSE_FACTORIAL[j - r] * conv[r] for r in range(j + 1))
+            total -= float((kd[moving] * seg.a[k, moving]) @ np.real(rows @ mu))
+        return total
+
+    def _extrema(self, seg: _Segment, carry, v0, a0, v1, a1):
+        """Locate the extrema of the signals in `seg`; returns the new sign carry."""
+        noise = self.signal_noise
+        sign1 = np.where(np.abs(v1) > noise, np.sign(v1), carry)
+        loud = np.maximum(np.abs(v0), np.abs(v1)) > noise
+        change = (sign1 != carry) & (carry != 0) & loud
+        tangent = (sign1 == carry) & (carry * a0 < 0) & (carry * a1 > 0) & loud
+        if not (np.any(change) or np.any(tangent)):
+            return sign1
+        rows = self.signal_rows
+        xtol = 4 * EPS * (seg.t0 + seg.tau) + 1e-300
+
+        def evaluate(index, derivative):
+            def f(t, i):
+                obs = self._observe(seg, rows[index[i]], t, derivative + 1)
+                return obs[derivative], obs[derivative + 1]
+            return f
+
+        index = [np.flatnonzero(change)]
+        lo = [np.zeros(index[0].size)]
+        hi = [np.full(index[0].size, seg.tau)]
+        f_lo = [v0[index[0]]]
+        f_hi = [v1[index[0]]]
+        if np.any(tangent):
+            ts = np.flatnonzero(tangent)
+            t_min = _newton_bracketed(
+                evaluate(ts, 2), np.zeros(ts.size), np.full(ts.size, seg.tau), a0[ts], a1[ts],
+                seg.tau * a0[ts] / (a0[ts] - a1[ts]), xtol,
+            )
+            v_min = self._observe(seg, rows[ts], t_min, 1)[1]
+            split = (np.sign(v_min) != carry[ts]) & (np.abs(v_min) > noise[ts])
+            if np.any(split):
+                ts, tm, vm = ts[split], t_min[split], v_min[split]
+                index += [ts, ts]
+                lo += [np.zeros(ts.size), tm]
+                hi += [tm, np.full(ts.size, seg.tau)]
+                f_lo += [v0[ts], vm]
+                f_hi += [vm, v1[ts]]
+        index = np.concatenate(index).astype(int)
+        if index.size:
+            a = np.concatenate(lo)
+            b = np.concatenate(hi)
+            fa = np.concatenate(f_lo)
+            fb = np.concatenate(f_hi)
+            # a velocity at round-off at an end (an extremum at a switch): the extremum is there
+            quiet_a = (fa * fb > 0) & (np.abs(fa) <= noise[index])
+            quiet_b = (fa * fb > 0) & (np.abs(fb) <= noise[index]) & ~quiet_a
+            fa = np.where(quiet_a, 0.0, fa)
+            fb = np.where(quiet_b, 0.0, fb)
+            keep = fa * fb <= 0
+            index, a, b, fa, fb = index[keep], a[keep], b[keep], fa[keep], fb[keep]
+            whole = (a == 0.0) & (b == seg.tau)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                secant = a + (b - a) * fa / (fa - fb)
+            guess = np.where(whole, _hermite_guess(v0[index], v1[index], a0[index], a1[index], seg.tau), secant)
+            roots = _newton_bracketed(evaluate(index, 1), a, b, fa, fb, guess, xtol)
+            values = self._observe(seg, rows[index], roots, 0)[0] + self.signal_offset[index]
+            for i, tau, value in zip(index, roots, values):
+                self.ext_times[i].append(seg.t0 + float(tau))
+                self.ext_values[i].append(float(value))
+        return sign1
+
+    def _freeze(self, i) -> Extrema:
+        times = np.array(self.ext_times[i], dtype=float)
+        values = np.array(self.ext_values[i], dtype=float)
+        order = np.argsort(times, kind="stable")
+        times, values = times[order], values[order]
+        times.setflags(write=False)
+        values.setflags(write=False)
+        return Extrema(times=times, values=values)
+
+    # -- time history ---------------------------------------------------------
+    def _history_start(self):
+        out = self.output_times
+        if out is None:
+            return None
+        return {"next": 0, "x": np.full((self.n_dof, out.size), np.nan), "v": np.full((self.n_dof, out.size), np.nan)}
+
+    def _history_segment(self, history, seg: _Segment, final: bool):
+        if history is None:
+            return
+        out = self.output_times
+        lo = history["next"]
+        hi = int(np.searchsorted(out, seg.t0 + seg.tau, side="right" if final else "left"))
+        if hi <= lo:
+            return
+        local = np.clip(out[lo:hi] - seg.t0, 0.0, seg.tau)
+        q, velocity = self._modal(seg, local, 1)
+        rows = self.signal_rows[: self.n_dof]
+        history["x"][:, lo:hi] = np.real(rows @ q) + self.signal_offset[: self.n_dof, None]
+        history["v"][:, lo:hi] = np.real(rows @ velocity)
+        history["next"] = hi
+
+    def _history_arrays(self, history):
+        if history is None:
+            return None, None, None
+        out = np.array(self.output_times)
+        for array in (out, history["x"], history["v"]):
+            array.setflags(write=False)
+        return out, history["x"], history["v"]
