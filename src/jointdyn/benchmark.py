@@ -208,8 +208,11 @@ def truss_rows(progress=None) -> list[Row]:
 
 
 def _chain(n_dof: int, n_joints: int):
-    joints_at = tuple(int(i) for i in np.linspace(0, n_dof - 1, n_joints).round().astype(int))
-    return examples.chain(n_dof=n_dof, joints_at=tuple(sorted(set(joints_at))))
+    """A chain with `n_joints` joints spread along it, released from a ramp that stretches every
+    spring by 2 x_crit of the default joint (so every joint slips at release)."""
+    joints_at = tuple(sorted({int(i) for i in np.linspace(0, n_dof - 1, n_joints).round().astype(int)}))
+    ramp = 2.0 * 0.2 / 0.5 * np.arange(1, n_dof + 1)
+    return examples.chain(n_dof=n_dof, joints_at=joints_at, initial_displacement=ramp)
 
 
 def _truss(n_bays: int, jointed_bays: int):
@@ -223,12 +226,16 @@ SCALING_CHAINS = ((10, 1), (30, 3), (100, 10), (300, 30), (1000, 100), (2000, 20
 SCALING_TRUSSES = ((2, 2), (5, 4), (10, 8), (20, 10), (40, 20), (80, 40), (142, 50))
 
 
-def scaling_rows(out=None, periods: float = 2.0, progress=None) -> tuple[list[Row], dict]:
+def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Row], dict]:
     """Time per simulated period and peak memory of the scalable reference against size.
+
+    Full modal basis up to 300 DOF, a reduced basis of 40 stuck modes plus the
+    static joint modes above (``StuckModal(n_modes=40)``).
 
     Returns the rows and the raw data ``{family: [(n_dof, n_joints, s_per_period, peak_bytes), ...]}``.
     """
     from jointdyn.estimate.modal import eigenmodes
+    from jointdyn.simulate import StuckModal
 
     data = {"chain": [], "truss": []}
     for family, sizes, build in (("chain", SCALING_CHAINS, _chain), ("truss", SCALING_TRUSSES, _truss)):
@@ -238,7 +245,8 @@ def scaling_rows(out=None, periods: float = 2.0, progress=None) -> tuple[list[Ro
             values, _ = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
             period = float(2 * np.pi / np.sqrt(values[0]))
             start = time.perf_counter()
-            response, peak = peak_memory(lambda: simulate(model, periods * period, method="stuck-modal"))
+            method = StuckModal() if structure.n_dof <= 300 else StuckModal(n_modes=40)
+            response, peak = peak_memory(lambda: simulate(model, periods * period, method=method))
             wall = time.perf_counter() - start
             data[family].append((structure.n_dof, structure.n_joints, wall / periods, peak))
             if progress:
