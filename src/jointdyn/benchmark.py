@@ -285,16 +285,15 @@ def run(out, sections=("single-dof", "two-dof", "truss", "scaling"), progress=Fa
     rows = []
     with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=not progress, file=sys.stderr,
               leave=False) as bar:
-        if "single-dof" in sections:
-            rows += single_dof_rows(progress=bar.update)
-        if "two-dof" in sections:
-            rows += two_dof_rows(progress=bar.update)
-        if "truss" in sections:
-            rows += truss_rows(progress=bar.update)
-        if "scaling" in sections:
-            rows += scaling_rows(out, progress=bar.update)[0]
+        runners = {"single-dof": lambda: single_dof_rows(progress=bar.update),
+                   "two-dof": lambda: two_dof_rows(progress=bar.update),
+                   "truss": lambda: truss_rows(progress=bar.update),
+                   "scaling": lambda: scaling_rows(out, progress=bar.update)[0]}
+        for section in sections:
+            new_rows = runners[section]()
+            rows += new_rows
+            bar.write(format_table(new_rows), file=sys.stdout)  # each section as soon as it is done
     table = format_table(rows)
-    print(table)
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}"
     path = out / "benchmark.md"
     path.write_text(f"# jointdyn benchmark\n\nMachine: {machine}.\n\n```\n{table}\n```\n"
