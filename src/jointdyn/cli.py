@@ -66,13 +66,15 @@ def _save_figure(fig, path):
 
 
 def cmd_simulate(args) -> int:
-    from jointdyn.simulate import RK4, simulate
+    from jointdyn.simulate import RK4, StuckModal, simulate
 
     model = io.load_model(args.model)
     t_end = args.t_end or _default_t_end(model)
-    method = RK4(dt=args.dt) if args.method == "rk4" and args.dt else args.method
-    if args.dt and args.method != "rk4":
-        raise ValueError("`--dt` applies to `--method rk4` only")
+    if args.dt and args.method == "exact":
+        raise ValueError("`--dt` applies to `--method rk4` or `stuck-modal` only")
+    method = args.method
+    if args.dt:
+        method = RK4(dt=args.dt) if args.method == "rk4" else StuckModal(dt=args.dt)
     modes = io.read_modes(args.modes, model) if args.modes else None
     times = np.linspace(0.0, t_end, 2001) if args.plot else None
     response = simulate(model, t_end, method=method, output_times=times, modes=modes)
@@ -107,8 +109,11 @@ def _print_summary(model, payload):
     energy = payload.get("energy")
     line = f"{model.name or 'model'}: {payload['method']}"
     if "extrema" in payload:
-        counts = ", ".join(f"{k}: {len(v)} extrema" for k, v in payload["extrema"].items())
-        line += f"; {counts}"
+        extrema = payload["extrema"]
+        if len(extrema) <= 6:
+            line += "; " + ", ".join(f"{k}: {len(v)} extrema" for k, v in extrema.items())
+        else:
+            line += f"; {len(extrema)} DOFs, {sum(len(v) for v in extrema.values())} extrema in all"
     if energy:
         residual = energy["initial"] - energy["remaining"] - energy["viscous"] - energy["friction"]
         line += f"; energy residual {residual:.2e} of {energy['initial']:.4g}"
@@ -120,6 +125,8 @@ def cmd_estimate(args) -> int:
 
     model = io.load_model(args.model)
     t_end = args.t_end or _default_t_end(model)
+    if args.n_modes is not None and args.n_modes < 1:
+        raise ValueError(f"`--n-modes` must be at least 1, got {args.n_modes}")
     if args.modal_variant and args.method != "amplitude-averaging":
         raise ValueError("`--modal-variant` applies to `--method amplitude-averaging` only")
     if args.method == "half-cycle":
@@ -127,7 +134,8 @@ def cmd_estimate(args) -> int:
     elif model.structure.n_dof > 1:
         from jointdyn.estimate.modal import ModalAmplitudeAveraging
 
-        method = ModalAmplitudeAveraging(variant=args.modal_variant or "appendix")
+        n_modes = args.n_modes if args.n_modes else (10 if model.structure.n_dof > 50 else None)
+        method = ModalAmplitudeAveraging(variant=args.modal_variant or "appendix", n_modes=n_modes)
     else:
         method = AmplitudeAveraging()
     result = estimate(model, t_end, method=method)
@@ -317,9 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="time integration (exact event-driven or RK4)")
     p.add_argument("model", help="model file (TOML)")
-    p.add_argument("--method", choices=["exact", "rk4"], default="exact")
+    p.add_argument("--method", choices=["exact", "rk4", "stuck-modal"], default="exact")
     p.add_argument("--t-end", type=_positive, help="end time (default: 30 stuck periods)")
-    p.add_argument("--dt", type=_positive, help="RK4 time step")
+    p.add_argument("--dt", type=_positive, help="time step of rk4 or stuck-modal")
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
     outputs(p)
     p.set_defaults(run=cmd_simulate)
@@ -329,6 +337,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=["half-cycle", "amplitude-averaging"], required=True)
     p.add_argument("--t-end", type=_positive)
     p.add_argument("--modal-variant", choices=["appendix", "physical"], help="multi-DOF AA variant")
+    p.add_argument("--n-modes", type=int, metavar="N",
+                   help="modes kept by the modal AA (default: all up to 50 DOF, else the lowest 10)")
     outputs(p)
     p.set_defaults(run=cmd_estimate)
 
