@@ -94,6 +94,7 @@ def test_registered_and_validated():
     assert METHODS["stuck-modal"] is StuckModal
     result = simulate(examples.single_dof(0.5), 3.0, method="stuck-modal")
     assert result.method == "stuck-modal"
+    assert result.diagnostics["dt"] == pytest.approx(3.0 / math.ceil(3.0 / (TWO_PI / 400)))  # default: T1 / 400
     for bad, error in (
         (dict(dt=-1.0), ValueError), (dict(dt="a"), TypeError), (dict(hold="quintic"), ValueError),
         (dict(hold=3), TypeError), (dict(hold="cubic", locate_switches=False), ValueError),
@@ -127,7 +128,11 @@ def test_all_stuck_equals_linear_solution(hold, locate):
     minv = np.linalg.inv(s.mass)
     a = np.block([[np.zeros((n, n)), np.eye(n)], [-minv @ s.stuck_stiffness(), -minv @ s.damping]])
     z0 = np.concatenate([model.initial_displacement, np.zeros(n)])
-    reference = np.array([scipy.linalg.expm(a * t) @ z0 for t in times]).T
+    step = scipy.linalg.expm(a * (times[1] - times[0]))
+    reference = np.empty((2 * n, times.size))
+    reference[:, 0] = z0
+    for k in range(1, times.size):
+        reference[:, k] = step @ reference[:, k - 1]
     scale = np.max(np.abs(model.initial_displacement))
     assert np.max(np.abs(result.displacement - reference[:n])) < 1e-12 * scale
     assert np.max(np.abs(result.velocity - reference[n:])) < 1e-12 * scale
@@ -166,14 +171,14 @@ def test_viscous_energy_against_quadrature():
 # --------------------------------------------------------------------------
 @pytest.mark.parametrize("eps", examples.FIGURE_2_EPS)
 def test_single_dof_figure_2_against_exact(eps):
-    """Fig. 2 cases, 20 periods, default step (1/100 of the stuck period): extrema to 1e-7 of B0.
+    """Fig. 2 cases, 20 periods, dt = 1/100 of the stuck period: extrema to 1e-7 of B0.
 
     Measured: 2e-8 (eps 0.1), 1.6e-8 (0.5), 2e-9 (0.9).
     """
     model = examples.single_dof(eps)
     t_end = 20 * TWO_PI
     exact = simulate(model, t_end)
-    result = simulate(model, t_end, method="stuck-modal")
+    result = simulate(model, t_end, method=StuckModal(dt=TWO_PI / 100))
     value_error, time_error, mismatched = extrema_error(exact.extrema, result.extrema)
     assert mismatched == 0
     assert value_error < 1e-7 * 5.0 and time_error < 2e-7 * TWO_PI
@@ -188,17 +193,20 @@ def test_single_dof_figure_2_against_exact(eps):
 
 
 def test_two_dof_against_exact_with_modes():
-    """Paper's two-DOF system released at (0, 4), modal extrema too: 1e-6 of |x0| at T/100 (measured 1e-7)."""
+    """Paper's two-DOF system released at (0, 4), modal extrema too, dt = T1/200.
+
+    Measured: 1.2e-7 of |x0| at T1/100, 2e-9 at T1/400; tolerance 1e-7 at T1/200.
+    """
     model = examples.two_dof(0.1, (0.0, 4.0))
     s = model.structure
     _, modes = scipy.linalg.eigh(s.stiffness, s.mass)
     t_end = 15 * lowest_period(model)
     exact = simulate(model, t_end, modes=modes)
-    result = simulate(model, t_end, method="stuck-modal", modes=modes)
+    result = simulate(model, t_end, method=StuckModal(dt=lowest_period(model) / 200), modes=modes)
     value_error, time_error, mismatched = extrema_error(exact.extrema + exact.modal_extrema,
                                                         result.extrema + result.modal_extrema)
     assert mismatched == 0
-    assert value_error < 1e-6 * 4.0 and time_error < 1e-5
+    assert value_error < 1e-7 * 4.0 and time_error < 1e-6
     assert len(result.events) == len(exact.events)
     assert abs(result.energy.relative_residual) < 1e-6
 
@@ -232,6 +240,13 @@ def test_free_free_structure():
     result = simulate(model, 60.0, method=StuckModal(dt=0.02))
     value_error, _, mismatched = extrema_error(exact.extrema, result.extrema)
     assert mismatched == 0 and value_error < 1e-6
+
+
+def test_defective_stuck_system_raises():
+    """A critically damped stuck system has no modal basis: the error names the cause and the way out."""
+    model = Model(Structure.single_dof(1.0, 0.5, 2.0, JenkinsJoint("j", 0.5, 10.0)), [1.0])  # c = 2 sqrt(m k_s)
+    with pytest.raises(ValueError, match="defective.*method='exact'"):
+        simulate(model, 5.0, method="stuck-modal")
 
 
 # --------------------------------------------------------------------------

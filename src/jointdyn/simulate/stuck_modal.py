@@ -33,16 +33,18 @@ from jointdyn.simulate import _phase
 from jointdyn.simulate._phase import EPS
 from jointdyn.structure import Structure
 
-#: Above this condition number of the stuck system's eigenvector matrix (in
-#: the balanced coordinates of ``_phase._Mapping``) the modal propagation is
-#: not trusted (round-off grows like ``cond * eps``): a (nearly) defective
-#: stuck system, i.e. a critically damped mode or undamped rigid-body motion
-#: that a joint loads.
-CONDITION_LIMIT = 1.0e4
+#: Above this condition number (1-norm) of the stuck system's eigenvector
+#: matrix (in the balanced coordinates of ``_phase._Mapping``) the modal
+#: propagation is not trusted: round-off grows like ``cond * eps``, here
+#: up to about 2e-9 relative. A (nearly) defective stuck system: a mode
+#: close to critical damping (stiffness-proportional damping of a large
+#: model passes through it; 5.5e4 on a 1720-DOF truss) or undamped
+#: rigid-body motion that a joint loads.
+CONDITION_LIMIT = 1.0e7
 
-#: Default step: this fraction of the lowest stuck period (see
+#: Default step: the lowest stuck period over this number (see
 #: :class:`StuckModal`, *Accuracy*).
-DEFAULT_STEPS_PER_PERIOD = 100
+DEFAULT_STEPS_PER_PERIOD = 400
 
 _HOLD_DEGREE = {"linear": 1, "cubic": 3}
 _TAYLOR_RADIUS = 2.0  # |z| below which phi_k(z) is summed as a series ...
@@ -106,13 +108,20 @@ class StuckModal:
     the cubic hold, ``y_j' = b_j @ x'`` too; ``y_j'`` at the start is the
     stretch rate). That is a linear system in the slipping joints' unknown
     coefficients only. After each step the switch functions are checked
-    (stuck: ``muN_j - |f_j|``, slipping: ``s_j b_j @ x'``, both at the ends
-    and, where the derivative changes sign, at the interior extremum, found
-    by root finding); the earliest switch is located with ``brentq`` on the
-    step's closed form and the step is redone up to it. Classification at a
-    switch: a joint at its slip force slips if ``s_j b_j @ x' > 0`` (or, if
-    that is round-off, ``s_j b_j @ x'' > 0``); in this formulation ``x'``
-    and ``x''`` are continuous, so the test does not depend on the pattern.
+    (stuck: ``muN_j - |f_j|``, slipping: ``s_j b_j @ x'``, at the ends and,
+    where the derivative changes sign, at the interior extremum); the
+    earliest switch is located on the step's closed form (safeguarded
+    Newton) and the step is cut there: the closed form holds up to the
+    switch because the pattern does, and the switch function is zero at the
+    cut. The held sliders of the slipping joints are then put back on the
+    slip condition (a jump of the size of the hold error). Classification
+    at a switch: a joint at its slip force slips if ``s_j b_j @ x' > 0``
+    (or, if that is round-off, ``s_j b_j @ x'' > 0``); in this formulation
+    ``x'`` and ``x''`` are continuous (the forces are), so the test does not
+    depend on the pattern being chosen, and a joint whose every test is
+    round-off (a release from static equilibrium, where the stretch of a
+    joint far from the load starts like ``t^(2k)``) keeps its state until
+    its force clearly passes the limit.
     Without `locate_switches` the step end is the return mapping
     ``y_j = b_j @ x - clip(k_j (b_j @ x - y_j,old), -muN_j, muN_j) / k_j``
     with ``x`` depending on the new ``y`` through the linear hold: a
@@ -121,11 +130,19 @@ class StuckModal:
 
     **Accuracy.** The only approximation (full basis) is the held ``y``
     during slip. Measured global orders (extrema, fitted slopes of the error
-    against ``dt``): about 4 for the located cubic hold, 2 for the located
-    linear hold and for the return mapping (see the tests). A switch
+    against ``dt``): 4.0 for the located cubic hold, 2.0 for the located
+    linear hold and for the return mapping (tests). The error is set by how
+    well the steps resolve the joints' stretch motion, not by the lowest
+    period: over 20 first-mode periods with ``dt = T1 / 400`` (the default)
+    the extrema agreed with the exact method to 2e-11 (single DOF, Fig. 2),
+    5e-10 (the two-DOF example), 6e-7 (chain of 30 DOF, 5 joints) and 2e-6
+    (50 DOF, 10 joints) of ``max |x0|``; the first mode's extrema to 8e-6
+    (100 DOF, 20 joints) and, by self-convergence, 2e-5 on the default
+    truss. Long chains, whose joints chatter at high frequencies, need finer
+    steps for the extrema of every DOF. Halving ``dt`` should reduce the error 16-fold; if
+    it does not, the steps do not resolve the joint motion. A switch
     function that changes sign twice within one step with no interior
-    extremum of the right kind is missed: the step must resolve the
-    stretch motion of the joints.
+    extremum of the right kind is missed.
 
     **Extrema** (per DOF and per given mode): sign changes of the velocity
     between step ends, and local minima of ``|v|`` within a step (its
@@ -206,7 +223,8 @@ class StuckModal:
         Called by :func:`jointdyn.simulate.simulate`, which validates the
         arguments; see there.
         """
-        return _StuckModalRun(self, model, t_end, output_times, modes).run()
+        start_clock = time.perf_counter()  # the decomposition counts in the wall time
+        return _StuckModalRun(self, model, t_end, output_times, modes).run(start_clock)
 
 
 # --------------------------------------------------------------------------
@@ -274,12 +292,21 @@ def _decoupled(structure: Structure, x0):
     method).
     """
     n = structure.n_dof
-    blocks = [
-        block / np.max(np.abs(block))
-        for block in (structure.stiffness, structure.damping, structure.connections.reshape(-1, n))
-        if block.size and np.any(block)
-    ]
-    free = scipy.linalg.null_space(np.vstack(blocks), rcond=1e-12) if blocks else np.eye(n)
+    # K, C and B^T B are positive semi-definite, so the free directions are the null space of
+    # their (scaled) sum; a Cholesky factorisation proves the common case of none at once
+    total = np.zeros((n, n))
+    b = structure.connections.reshape(-1, n)
+    for block in (structure.stiffness, structure.damping, b.T @ b):
+        if block.size and np.any(block):
+            total += block / np.max(np.abs(block))
+    try:
+        pivots = np.diag(np.linalg.cholesky(total)) ** 2
+        if np.min(pivots) > 1e-10 * np.max(np.diag(total)):
+            return np.eye(n), np.zeros(n), structure, np.array(x0, dtype=float)
+    except np.linalg.LinAlgError:
+        pass
+    values, vectors = np.linalg.eigh(total)
+    free = vectors[:, values <= 1e-10 * max(float(values[-1]), 0.0)]
     if free.shape[1] == 0 or free.shape[1] == n:
         return np.eye(n), np.zeros(n), structure, np.array(x0, dtype=float)
     mass = structure.mass
@@ -352,7 +379,9 @@ class _StuckModes:
         self.mapping = mapping
         a = mapping.state_matrix()
         lam, vectors = np.linalg.eig(a)
-        condition = float(np.linalg.cond(vectors))
+        inverse = np.linalg.inv(vectors)
+        # 1-norm condition number from the inverse (an SVD would cost more than the eig)
+        condition = float(np.linalg.norm(vectors, 1) * np.linalg.norm(inverse, 1)) if a.size else 1.0
         if not np.isfinite(condition) or condition > CONDITION_LIMIT:
             raise ValueError(
                 f"stuck-modal integration: the all-stuck system is (nearly) defective (eigenvector condition "
@@ -360,7 +389,8 @@ class _StuckModes:
                 f"that a joint loads without damping); use method='exact'"
             )
         self.condition = condition
-        inverse = np.linalg.inv(vectors)
+        #: highest undamped stuck frequency (rad/time), the scale of round-off thresholds
+        self.omega_max = math.sqrt(float(np.max(mapping.omega_squared, initial=0.0)))
         keep = lam.imag >= 0.0  # LAPACK returns exact conjugate pairs and exactly real eigenvalues
         weight = np.where(lam[keep].imag > 0.0, 2.0, 1.0)
         self.lam = lam[keep]
@@ -417,14 +447,15 @@ def _hermite_guess(f0, f1, d0, d1, width):
     return np.where(np.any(change, axis=0), sigma, 0.5) * width
 
 
-def _newton_bracketed(evaluate, lo, hi, f_lo, f_hi, guess, xtol, max_iter=100, brackets=False):
+def _newton_bracketed(evaluate, lo, hi, f_lo, f_hi, guess, xtol, ftol=0.0, max_iter=100, brackets=False):
     """Roots of ``f`` in brackets ``[lo, hi]`` (``f_lo * f_hi <= 0``), Newton from `guess`, bisection as safeguard.
 
     ``evaluate(t, index) -> (f, f')`` for the brackets `index`; a zero end
     value is the root. Like :func:`~jointdyn.simulate._phase.refine_roots`
     (a Newton step is taken only if it stays in the bracket and at least
     halves the previous step), but started from a guess: a step's Hermite
-    interpolant usually puts it within a few digits of the root. With
+    interpolant usually puts it within a few digits of the root. An
+    iterate with ``|f| <= ftol`` (round-off level) is taken as the root. With
     `brackets`, also returns the final brackets ``(root, lo, hi)`` (after
     `max_iter` evaluations at most).
     """
@@ -434,6 +465,7 @@ def _newton_bracketed(evaluate, lo, hi, f_lo, f_hi, guess, xtol, max_iter=100, b
     f_hi = np.asarray(f_hi, dtype=float)
     x = np.clip(np.where(np.isfinite(guess), guess, 0.5 * (lo + hi)), lo, hi)
     xtol = np.broadcast_to(np.asarray(xtol, dtype=float), lo.shape)
+    ftol = np.broadcast_to(np.asarray(ftol, dtype=float), lo.shape)
     root = np.where(f_lo == 0.0, lo, np.where(f_hi == 0.0, hi, x))
     step_old = hi - lo
     index = np.flatnonzero((f_lo != 0.0) & (f_hi != 0.0))
@@ -452,10 +484,11 @@ def _newton_bracketed(evaluate, lo, hi, f_lo, f_hi, guess, xtol, max_iter=100, b
         inside = np.isfinite(newton) & (newton > lo_i) & (newton < hi_i)
         fast = np.abs(newton - xi) <= 0.5 * step_old[index]
         new = np.where(inside & fast, newton, 0.5 * (lo_i + hi_i))
-        done = (f == 0.0) | (inside & (np.abs(newton - xi) <= xtol[index])) | (hi_i - lo_i <= xtol[index])
+        small = np.abs(f) <= ftol[index]
+        done = small | (inside & (np.abs(newton - xi) <= xtol[index])) | (hi_i - lo_i <= xtol[index])
         step_old[index] = np.abs(new - xi)
         lo[index], hi[index] = lo_i, hi_i
-        root[index] = np.where(f == 0.0, xi, new)
+        root[index] = np.where(small, xi, new)
         x[index] = new
         finished = index[done]
         lo[finished] = np.minimum(lo[finished], root[finished])
@@ -525,10 +558,8 @@ class _StuckModalRun:
         self.stretch_rows = self.joints.connections @ modal.to_internal  # (n_joints, m)
         self.all_rows = np.vstack([self.stretch_rows, self.signal_rows])
         self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
-        stuck = structure.stuck_stiffness() if self.nj else structure.stiffness
-        self.stiffness_stuck = stuck
-        squares = scipy.linalg.eigvalsh(stuck, structure.mass)
-        self.omega_ref = math.sqrt(max(float(np.max(squares)), 0.0)) or (modal.max_rate or 1.0)
+        self.stiffness_stuck = structure.stuck_stiffness() if self.nj else structure.stiffness
+        self.omega_ref = modal.omega_max or (modal.max_rate or 1.0)
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
         self.signal_noise = 1e3 * EPS * self.omega_ref * self.x_ref * np.sum(np.abs(physical_rows), axis=1)
         #: round-off level of the stretch rates (length/time)
@@ -787,9 +818,10 @@ class _StuckModalRun:
         tangent &= self._may_reach(f0, f1, d0 * tau, d1 * tau)
         if np.any(tangent):
             idx = np.flatnonzero(tangent)
+            # the maximum only decides whether F reaches zero: a loose tolerance suffices
             t_max = _newton_bracketed(
                 lambda t, i: evaluate(t, idx[i], 1), np.zeros(idx.size), np.full(idx.size, tau),
-                d0[idx], d1[idx], tau * d0[idx] / (d0[idx] - d1[idx]), xtol,
+                d0[idx], d1[idx], tau * d0[idx] / (d0[idx] - d1[idx]), 1e-6 * tau, slope_tol[idx],
             )
             peak, _ = evaluate(t_max, idx)
             over = peak > tol[idx]
@@ -830,7 +862,8 @@ class _StuckModalRun:
         )
         # only the earliest root matters: refine all a little, then those that may come first
         roots, lo, up = _newton_bracketed(
-            lambda t, i: evaluate(t, cand[i]), lo, hi[cand], fa, fb, guess, xtol, max_iter=3, brackets=True
+            lambda t, i: evaluate(t, cand[i]), lo, hi[cand], fa, fb, guess, xtol, 1e-3 * tol[cand], max_iter=3,
+            brackets=True,
         )
         first = lo < np.min(up)
         first[np.argmin(up)] = True
@@ -842,7 +875,8 @@ class _StuckModalRun:
             if np.any(open_):
                 idx = np.flatnonzero(open_)
                 roots[idx] = _newton_bracketed(
-                    lambda t, i: evaluate(t, cand[idx[i]]), lo[idx], up[idx], f_lo[idx], f_up[idx], roots[idx], xtol
+                    lambda t, i: evaluate(t, cand[idx[i]]), lo[idx], up[idx], f_lo[idx], f_up[idx], roots[idx], xtol,
+                    1e-3 * tol[cand[idx]],
                 )
         best = int(np.argmin(roots))
         k = int(cand[best])
@@ -868,8 +902,7 @@ class _StuckModalRun:
         return out
 
     # -- the run -------------------------------------------------------------
-    def run(self) -> TimeResponse:
-        start_clock = time.perf_counter()
+    def run(self, start_clock: float) -> TimeResponse:
         method = self.method
         structure = self.structure
         joints = self.joints
@@ -909,6 +942,7 @@ class _StuckModalRun:
             reached = True
             if self.locate:
                 seg = self._solve_pattern(q, y, rate, status, coef, regular.blocks if on_grid else None)
+                seg.t0 = t
                 end = self._end(seg)
                 if nj:
                     switch = self._first_switch(seg, y, status, (stretch, rate, accel), end)
@@ -1087,7 +1121,7 @@ class _StuckModalRun:
             ts = np.flatnonzero(tangent)
             t_min = _newton_bracketed(
                 evaluate(ts, 2), np.zeros(ts.size), np.full(ts.size, seg.tau), a0[ts], a1[ts],
-                seg.tau * a0[ts] / (a0[ts] - a1[ts]), xtol,
+                seg.tau * a0[ts] / (a0[ts] - a1[ts]), 1e-6 * seg.tau,
             )
             v_min = self._observe(seg, rows[ts], t_min, 1)[1]
             split = (np.sign(v_min) != carry[ts]) & (np.abs(v_min) > noise[ts])
@@ -1115,7 +1149,7 @@ class _StuckModalRun:
             with np.errstate(divide="ignore", invalid="ignore"):
                 secant = a + (b - a) * fa / (fa - fb)
             guess = np.where(whole, _hermite_guess(v0[index], v1[index], a0[index], a1[index], seg.tau), secant)
-            roots = _newton_bracketed(evaluate(index, 1), a, b, fa, fb, guess, xtol)
+            roots = _newton_bracketed(evaluate(index, 1), a, b, fa, fb, guess, xtol, 0.1 * noise[index])
             values = self._observe(seg, rows[index], roots, 0)[0] + self.signal_offset[index]
             for i, tau, value in zip(index, roots, values):
                 self.ext_times[i].append(seg.t0 + float(tau))
