@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from jointdyn.joints.jenkins import JenkinsJoint
@@ -532,3 +533,77 @@ def test_bad_input():
 def test_max_events_guard():
     with pytest.raises(RuntimeError, match=r"max_events = 5 .* t = "):
         simulate(fig2_model(0.1), 100.0, method=Exact(max_events=5))
+
+
+@pytest.mark.parametrize("method", ["exact", "rk4", "stuck-modal"])
+def test_tracked_dofs_give_the_same_extrema(method):
+    """Tracking a subset of DOFs changes nothing for those DOFs and leaves the others None."""
+    model = chain_model()
+    n = model.structure.n_dof
+    _, modes = scipy.linalg.eigh(model.structure.stiffness, model.structure.mass)
+    times = np.linspace(0.0, 8.0, 41)
+    full = simulate(model, 8.0, method=method, modes=modes[:, :1], output_times=times)
+    name = model.structure.dof_names[n - 1]
+    part = simulate(model, 8.0, method=method, modes=modes[:, :1], output_times=times, extrema_dofs=[0, name])
+    assert len(full.extrema[0]) > 3 and len(full.extrema[n - 1]) > 3
+    for i in (0, n - 1):
+        np.testing.assert_allclose(part.extrema[i].times, full.extrema[i].times, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(part.extrema[i].values, full.extrema[i].values, rtol=0, atol=1e-12)
+    assert all(part.extrema[i] is None for i in range(1, n - 1))
+    np.testing.assert_allclose(part.modal_extrema[0].values, full.modal_extrema[0].values, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(part.displacement, full.displacement, rtol=0, atol=1e-12)
+    none = simulate(model, 8.0, method=method, extrema_dofs=[])
+    assert all(e is None for e in none.extrema)
+    assert none.energy.initial == full.energy.initial
+
+
+def test_tracked_dofs_validated():
+    model = chain_model()
+    for bad, error, text in (
+        ("some", ValueError, "'all'"), (5, TypeError, "sequence"), ([99], ValueError, "outside"),
+        (["nope"], ValueError, "no DOF named"), ([0, 0], ValueError, "repeat"), ([True], TypeError, "entries"),
+        ([1.5], TypeError, "entries"),
+    ):
+        with pytest.raises(error, match=text):
+            simulate(model, 1.0, extrema_dofs=bad)
+
+
+def test_joints_released_at_their_slip_force_far_from_the_load():
+    """A 6-bay truss pushed at the tip until 8 longeron joints slip, then released.
+
+    At release only the loaded nodes are out of balance, so the force of a
+    joint far from the tip moves at high order in time (like ``t^(2k)``)
+    while it sits at its slip force: its Taylor terms are round-off, yet the
+    force later creeps past the limit. The integrator must let such a joint
+    slip (it once stopped with "exceeds its slip force"). Independent check:
+    the stuck-modal method (fixed steps, one decomposition, a different
+    switch logic) gives the same first-mode extrema and, after the onset,
+    the same stick/slip events.
+    """
+    from jointdyn.simulate import StuckModal
+    from jointdyn.truss import MemberSelection, TrussSpec, build_truss
+
+    spec = TrussSpec(n_bays=6, jointed=MemberSelection(("longeron",), (0, 5)), tip_load=(200.0, 0.0))
+    model = build_truss(spec).model
+    s = model.structure
+    sliders = s.release_sliders(model.initial_displacement)
+    forces = np.array([j.stiffness for j in s.joints]) * (s.connections @ model.initial_displacement - sliders)
+    assert np.sum(np.isclose(np.abs(forces), 300.0, rtol=1e-9)) == 8  # at the slip force at release
+    _, modes = scipy.linalg.eigh(s.stuck_stiffness(), s.mass, subset_by_index=[0, 1])
+    exact = simulate(model, 0.1, modes=modes)
+    other = simulate(model, 0.1, method=StuckModal(dt=2e-5), modes=modes)
+    assert abs(exact.energy.relative_residual) < 1e-10
+    for a, b in zip(exact.modal_extrema, other.modal_extrema):
+        assert len(a) == len(b) >= 2
+        np.testing.assert_allclose(b.values, a.values, rtol=0, atol=1e-7 * np.max(np.abs(a.values)))
+        np.testing.assert_allclose(b.times, a.times, rtol=0, atol=1e-9)
+
+    def after_onset(result):  # simultaneous events (to 1e-5 s) in joint order
+        events = sorted((round(e.time, 5), e.joint, e.kind, e.direction, e.time) for e in result.events
+                        if e.time > 5e-4)
+        return [e[1:4] for e in events], np.array([e[4] for e in events])
+
+    labels, times = after_onset(exact)
+    other_labels, other_times = after_onset(other)
+    assert len(labels) >= 16 and labels == other_labels
+    np.testing.assert_allclose(other_times, times, rtol=0, atol=1e-8)

@@ -18,7 +18,7 @@ import scipy.linalg
 import scipy.optimize
 
 from jointdyn import _validate
-from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse
+from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
 from jointdyn.simulate import _phase
 from jointdyn.simulate._phase import EPS
 from jointdyn.structure import Structure
@@ -82,6 +82,15 @@ class Exact:
     is iterated to a fixed point. Several joints switching at the same
     instant are so handled together.
 
+    **Joints at the limit with round-off Taylor terms.** After a release
+    from static equilibrium only the loaded nodes are out of balance: the
+    force of a joint far from the load moves like ``t^(2k)``, so all its
+    Taylor terms are round-off and it stays stuck. Its switch function is
+    then shifted to start at its round-off level, so that the switch is
+    where the force has passed its start value (and the limit) by that
+    level; a joint found past the limit by more than round-off slips unless
+    its stretch rate resolvably points back.
+
     **Stopping.** In an all-stuck phase the energy certificate of
     :class:`~jointdyn.simulate._phase.StuckEquilibrium` proves that no joint
     slips again; from then on only extrema are searched (up to `t_end`, or
@@ -122,13 +131,13 @@ class Exact:
         if floor >= 1.0:
             raise ValueError(f"`extrema_floor` must be below 1, got {floor}")
 
-    def integrate(self, model, t_end: float, output_times=None, modes=None) -> TimeResponse:
+    def integrate(self, model, t_end: float, output_times=None, modes=None, extrema_dofs=None) -> TimeResponse:
         """Integrate `model` from release to `t_end`.
 
         Called by :func:`jointdyn.simulate.simulate`, which validates the
         arguments; see there.
         """
-        return _ExactRun(self, model, t_end, output_times, modes).run()
+        return _ExactRun(self, model, t_end, output_times, modes, extrema_dofs).run()
 
 
 def _taylor_sign(terms, tolerance, ratio):
@@ -166,7 +175,7 @@ def _taylor_sign(terms, tolerance, ratio):
 class _ExactRun:
     """One integration: state, cache and collected output."""
 
-    def __init__(self, method: Exact, model, t_end, output_times, modes):
+    def __init__(self, method: Exact, model, t_end, output_times, modes, extrema_dofs=None):
         self.method = method
         self.model = model
         self.original = model.structure
@@ -179,8 +188,10 @@ class _ExactRun:
         self.nj = self.joints.n_joints
         self.modes = None if modes is None else np.asarray(modes, dtype=float)
         n_modes = 0 if self.modes is None else self.modes.shape[1]
-        self.n_signals = self.n_dof + n_modes
-        blocks = [self.original.connections.reshape(self.nj, self.n_dof), np.eye(self.n_dof)]
+        self.tracked = np.arange(self.n_dof) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
+        self.n_tracked = self.tracked.size
+        self.n_signals = self.n_tracked + n_modes
+        blocks = [self.original.connections.reshape(self.nj, self.n_dof), np.eye(self.n_dof)[self.tracked]]
         if self.modes is not None:
             blocks.append(self.modes.T @ self.original.mass)
         physical_rows = np.vstack(blocks)  # L: stretches, DOFs, modal coordinates
@@ -332,11 +343,16 @@ class _ExactRun:
         if not np.any(at_limit):
             return pattern
         tolerance = noise * np.sum(np.abs(b[at_limit]), axis=1)
+        # past the limit by more than round-off (a joint whose force crept
+        # over it at high order in time, see `_search`): it slips unless its
+        # stretch rate resolvably points back
+        over = (phi0 < -threshold)[at_limit]
         seen = set()
         for _ in range(nj + 3):
             derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders)
             terms = sigma[at_limit, None] * self._taylor_terms(derivatives, b[at_limit])
             signs = _taylor_sign(terms, tolerance, ratio)
+            signs = np.where((signs == 0) & over, 1, signs)
             new = np.zeros(nj, dtype=int)
             new[np.flatnonzero(at_limit)[signs > 0]] = sigma[at_limit][signs > 0]
             if np.array_equal(new, pattern):
@@ -437,10 +453,10 @@ class _ExactRun:
             carry = np.where(signs != 0, signs, carry)
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
-        extrema = tuple(self._extrema(i) for i in range(self.n_dof))
+        extrema = per_dof(self.n_dof, self.tracked, [self._extrema(i) for i in range(self.n_tracked)])
         modal = None
         if self.modes is not None:
-            modal = tuple(self._extrema(i) for i in range(self.n_dof, self.n_signals))
+            modal = tuple(self._extrema(i) for i in range(self.n_tracked, self.n_signals))
         time_, displacement, velocity = self._history_arrays()
         if rest_position is not None:
             rest_position = self.offset + self.basis @ rest_position
@@ -586,11 +602,18 @@ class _ExactRun:
         prev_t = 0.0
         prev_sw = sw_alpha * first[sw_val, 0] + sw_beta
         prev_swd = sw_alpha * first[sw_der, 0]
-        # Functions at zero when the phase starts (the switch that just
-        # happened): the pattern choice made them increase, so treat them as
-        # positive with a positive slope.
-        start_ambiguous = prev_sw <= sw_noise + np.abs(prev_swd) * ratio * self.tau_ref
-        prev_sw = np.where(start_ambiguous, np.inf, prev_sw)
+        # Functions at zero (to round-off) when the phase starts: the pattern
+        # choice found that they do not decrease, to the resolution of their
+        # Taylor terms. A joint that sits at its slip force with a force rate
+        # below that resolution (a released joint far from the load, whose
+        # force moves only at high order in time) may still be driven past
+        # the limit later. So such a function is shifted to start at its
+        # round-off level: the switch is where it falls that far below its
+        # start value (and below zero).
+        level = sw_noise + np.abs(prev_swd) * ratio * self.tau_ref
+        start_ambiguous = prev_sw <= level
+        sw_beta = sw_beta + np.where(start_ambiguous, np.maximum(-prev_sw, 0.0) + level, 0.0)
+        prev_sw = np.where(start_ambiguous, np.maximum(prev_sw, 0.0) + level, prev_sw)
         prev_swd = np.where(start_ambiguous, np.abs(prev_swd), prev_swd)
         prev_ex = carry.astype(float)  # sign at t0+ (0: unknown)
         prev_exd = first[ex_der, 0]
@@ -617,7 +640,7 @@ class _ExactRun:
                 tangent[:, 0] &= ~start_ambiguous
                 found = self._first_switch(
                     prop, phase, t0, cross, tangent, left_t, times, left_v, values, left_d, derivs,
-                    sw_row, sw_order, sw_alpha, sw_beta, start_ambiguous, prev_t,
+                    sw_row, sw_order, sw_alpha, sw_beta,
                 )
                 if found is not None:
                     stop_tau, stop_interval = found
@@ -663,7 +686,7 @@ class _ExactRun:
 
     def _first_switch(
         self, prop, phase, t0, cross, tangent, left_t, right_t, left_v, right_v, left_d, right_d,
-        sw_row, sw_order, sw_alpha, sw_beta, start_ambiguous, prev_t,
+        sw_row, sw_order, sw_alpha, sw_beta,
     ):
         """Earliest switch in the block, or None: ``(tau, interval index)``.
 
@@ -738,10 +761,6 @@ class _ExactRun:
         for k in np.flatnonzero(cross[:, interval]):
             f = fun(k)
             a, b = left_t[interval], right_end[k, interval]
-            if interval == 0 and a == prev_t and start_ambiguous[k]:
-                a = self._positive_left(f, a, b)
-                if a is None:
-                    continue
             fa, fb = f(a), f(b)
             if fa <= 0:  # round-off at the left end: the switch is immediate
                 root = a
@@ -752,16 +771,6 @@ class _ExactRun:
             best = min(best, root)
         if best < math.inf:
             return best, interval
-        return None
-
-    @staticmethod
-    def _positive_left(f, a, b):
-        """A point in ``(a, b)`` where ``f > 0``, scanning from `a` geometrically."""
-        width = b - a
-        for k in range(60, 0, -1):
-            point = a + width * 2.0**-k
-            if f(point) > 0:
-                return point
         return None
 
     def _extrema_block(
