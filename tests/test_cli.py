@@ -216,3 +216,14 @@ def test_half_cycle_multi_dof_is_modal(tmp_path, capsys):
     code, _, err = run(capsys, "estimate", TWO_DOF, "--method", "half-cycle", "--t-end", "50", "--json", path)
     assert code == 0, err
     assert set(json.loads(path.read_text())["extrema"]) == {"mode 1", "mode 2"}
+
+
+def test_simulate_tracks_only_the_listed_dofs(tmp_path, capsys):
+    path = tmp_path / "sim.json"
+    code, out, err = run(capsys, "simulate", TWO_DOF, "--t-end", "20", "--dofs", "x2", "--json", path,
+                         "--plot", tmp_path / "p.png")
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert list(data["extrema"]) == ["x2"] and len(data["extrema"]["x2"]) > 3
+    code, _, err = run(capsys, "simulate", TWO_DOF, "--dofs", "x9")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--dofs" in err

@@ -77,12 +77,19 @@ def cmd_simulate(args) -> int:
         method = RK4(dt=args.dt) if args.method == "rk4" else StuckModal(dt=args.dt)
     modes = io.read_modes(args.modes, model) if args.modes else None
     times = np.linspace(0.0, t_end, 2001) if args.plot else None
-    response = simulate(model, t_end, method=method, output_times=times, modes=modes)
     names = model.structure.dof_names
+    tracked = "all"
+    if args.dofs is not None:
+        tracked = [name.strip() for name in args.dofs.split(",") if name.strip()]
+        unknown = [name for name in tracked if name not in names]
+        if unknown or not tracked:
+            raise ValueError(f"`--dofs` must list DOF names of the model (e.g. {names[0]!r}), got {args.dofs!r}")
+    response = simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
+    kept = [(name, e) for name, e in zip(names, response.extrema) if e is not None]
     payload = {
         "method": response.method,
         "dofs": list(names),
-        "extrema": _extrema_json(names, response.extrema),
+        "extrema": _extrema_json([name for name, _ in kept], [e for _, e in kept]),
         "rest_position": None if response.rest_position is None
         else {name: float(x) for name, x in zip(names, response.rest_position)},
         "n_events": response.n_events,
@@ -97,7 +104,8 @@ def cmd_simulate(args) -> int:
 
         ax = new_axes(size=(8, 4))
         for dof in range(model.structure.n_dof):
-            response.plot(ax=ax, dof=dof)
+            if response.extrema[dof] is not None:
+                response.plot(ax=ax, dof=dof)
         ax.set_title(model.name)
         _save_figure(ax.figure, args.plot)
     if args.json:
@@ -323,12 +331,14 @@ def build_parser() -> argparse.ArgumentParser:
         if plot:
             p.add_argument("--plot", metavar="FILE", help="write a PNG figure")
 
-    p = sub.add_parser("simulate", help="time integration (exact event-driven or RK4)")
+    p = sub.add_parser("simulate", help="time integration (exact event-driven, RK4 or stuck-modal)")
     p.add_argument("model", help="model file (TOML)")
     p.add_argument("--method", choices=["exact", "rk4", "stuck-modal"], default="exact")
     p.add_argument("--t-end", type=_positive, help="end time (default: 30 stuck periods)")
     p.add_argument("--dt", type=_positive, help="time step of rk4 or stuck-modal")
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
+    p.add_argument("--dofs", metavar="NAMES", help="comma-separated DOF names whose extrema are located and plotted "
+                   "(default: all; on a large model the extrema search of every DOF costs more than the integration)")
     outputs(p)
     p.set_defaults(run=cmd_simulate)
 

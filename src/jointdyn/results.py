@@ -35,6 +35,14 @@ class Extrema:
         return [[float(t), float(x)] for t, x in zip(self.times, self.values)]
 
 
+def per_dof(n_dof: int, tracked, extrema) -> tuple:
+    """Extrema of the `tracked` DOFs (in that order) spread to one entry per DOF, None elsewhere."""
+    out = [None] * n_dof
+    for i, item in zip(tracked, extrema):
+        out[int(i)] = item
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class EnergyAccount:
     """Where the initial energy went (energy units).
@@ -105,8 +113,10 @@ class TimeResponse:
     dof_names : tuple of str
     t_end : float
         End time (time).
-    extrema : tuple of Extrema
-        One per DOF: local extrema of the displacement, ``0 < t <= t_end``.
+    extrema : tuple of Extrema or None
+        One per DOF: local extrema of the displacement, ``0 < t <= t_end``;
+        None for a DOF whose extrema were not tracked (``extrema_dofs`` of
+        :func:`~jointdyn.simulate.simulate`).
     events : tuple of JointEvent
         Every stick/slip switch, in time order.
     rest_position : ndarray or None, shape (n_dof,)

@@ -14,14 +14,17 @@ def new_axes(ax=None, size=(7.0, 4.0)):
 
 
 def plot_time_response(response, ax=None, dof: int = 0, label: str | None = None, **style):
-    """Displacement history (if stored) and extrema of DOF `dof`."""
+    """Displacement history (if stored) and extrema (if tracked) of DOF `dof`."""
     ax = new_axes(ax)
     name = label or f"{response.method}"
+    extrema = response.extrema[dof]
+    if response.displacement is None and extrema is None:
+        raise ValueError(f"DOF {dof} has neither a time history nor tracked extrema to plot")
     if response.displacement is not None:
         ax.plot(response.time, response.displacement[dof], lw=1.0, label=name, **style)
-    extrema = response.extrema[dof]
-    ax.plot(extrema.times, extrema.values, ".", ms=3, color=ax.lines[-1].get_color() if ax.lines else None,
-            label=None if response.displacement is not None else name)
+    if extrema is not None:
+        ax.plot(extrema.times, extrema.values, ".", ms=3, color=ax.lines[-1].get_color() if ax.lines else None,
+                label=None if response.displacement is not None else name)
     if response.rest_position is not None:
         ax.axhline(response.rest_position[dof], color="0.5", lw=0.6, ls=":")
     ax.set_xlabel("time")

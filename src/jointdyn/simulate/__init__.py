@@ -50,7 +50,38 @@ def _resolve_method(method):
     )
 
 
-def simulate(model: Model, t_end: float, method="exact", output_times=None, modes=None):
+def _extrema_dofs(structure, extrema_dofs):
+    """Validated DOF indices whose extrema are tracked (int array)."""
+    n = structure.n_dof
+    if isinstance(extrema_dofs, str):
+        if extrema_dofs != "all":
+            raise ValueError(f"`extrema_dofs` must be 'all' or a sequence of DOF indices or names, got {extrema_dofs!r}")
+        return np.arange(n)
+    try:
+        items = list(extrema_dofs)
+    except TypeError:
+        raise TypeError(
+            f"`extrema_dofs` must be 'all' or a sequence of DOF indices or names, got {type(extrema_dofs).__name__}"
+        ) from None
+    names = {name: i for i, name in enumerate(structure.dof_names)}
+    out = []
+    for item in items:
+        if isinstance(item, str):
+            if item not in names:
+                raise ValueError(f"`extrema_dofs`: no DOF named {item!r}")
+            out.append(names[item])
+        elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+            if not 0 <= item < n:
+                raise ValueError(f"`extrema_dofs`: DOF index {item} is outside [0, {n - 1}]")
+            out.append(int(item))
+        else:
+            raise TypeError(f"`extrema_dofs` entries must be DOF indices (int) or names (str), got {item!r}")
+    if len(set(out)) != len(out):
+        raise ValueError("`extrema_dofs` must not repeat a DOF")
+    return np.array(sorted(out), dtype=int)
+
+
+def simulate(model: Model, t_end: float, method="exact", output_times=None, modes=None, extrema_dofs="all"):
     """Transient response of `model` released from its initial displacement.
 
     The structure is pushed quasi-statically from rest to
@@ -73,6 +104,11 @@ def simulate(model: Model, t_end: float, method="exact", output_times=None, mode
     modes : array_like or None, shape (n_dof, n_modes)
         Mass-normalised mode shapes; then ``modal_extrema`` holds the extrema
         of the modal coordinates ``y_i = modes[:, i] @ M @ x``.
+    extrema_dofs : "all" or sequence of int or str
+        DOFs (indices or names) whose extrema are located; ``"all"``
+        (default). On a large structure the extrema search of every DOF
+        costs more than the integration; track the DOFs (or modes) you need.
+        ``result.extrema[i]`` is None for a DOF not tracked.
 
     Returns
     -------
@@ -117,4 +153,5 @@ def simulate(model: Model, t_end: float, method="exact", output_times=None, mode
             modes = modes.reshape(n, 1) if modes.size == n else modes
         if modes.ndim != 2 or modes.shape[0] != n:
             raise ValueError(f"`modes` must have shape (n_dof, n_modes) = ({n}, n_modes), got {modes.shape}")
-    return solver.integrate(model, t_end, output_times, modes)
+    tracked = _extrema_dofs(model.structure, extrema_dofs)
+    return solver.integrate(model, t_end, output_times, modes, tracked)

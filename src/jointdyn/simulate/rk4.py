@@ -17,7 +17,7 @@ import numpy as np
 import scipy.linalg
 
 from jointdyn import _validate
-from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse
+from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
 from jointdyn.simulate import _phase
 from jointdyn.simulate._phase import EPS
 
@@ -80,7 +80,7 @@ class RK4:
         rate = float(np.max(rates))
         return 1.0 / (200.0 * rate) if rate > 0 else math.inf
 
-    def integrate(self, model, t_end: float, output_times=None, modes=None) -> TimeResponse:
+    def integrate(self, model, t_end: float, output_times=None, modes=None, extrema_dofs=None) -> TimeResponse:
         """Integrate `model` from release to `t_end`.
 
         Called by :func:`jointdyn.simulate.simulate`, which validates the
@@ -106,7 +106,10 @@ class RK4:
             force = np.clip(kd * (b @ x - sliders), -slip_force, slip_force)
             return -(linear @ np.concatenate([x, v])) - joint_load @ force
 
-        signal_rows = np.eye(n) if modes is None else np.vstack([np.eye(n), np.asarray(modes).T @ mass])
+        tracked = np.arange(n) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
+        signal_rows = np.eye(n)[tracked]
+        if modes is not None:
+            signal_rows = np.vstack([signal_rows, np.asarray(modes).T @ mass])
         n_signals = signal_rows.shape[0]
         x = np.array(model.initial_displacement, dtype=float)
         v = np.zeros(n)
@@ -189,10 +192,10 @@ class RK4:
             rest_position = _phase.StuckEquilibrium(structure, joints).certify(x, v, sliders)
             if rest_position is not None:
                 rest_position.setflags(write=False)
-        extrema = tuple(_freeze(extrema_times[i], extrema_values[i]) for i in range(n))
+        extrema = per_dof(n, tracked, [_freeze(extrema_times[i], extrema_values[i]) for i in range(tracked.size)])
         modal = None
         if modes is not None:
-            modal = tuple(_freeze(extrema_times[i], extrema_values[i]) for i in range(n, n_signals))
+            modal = tuple(_freeze(extrema_times[i], extrema_values[i]) for i in range(tracked.size, n_signals))
         time_, displacement, velocity = _history(out, outputs, n)
         final_sliders = np.array(sliders, dtype=float)
         final_sliders.setflags(write=False)

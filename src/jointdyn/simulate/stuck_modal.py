@@ -28,7 +28,7 @@ import numpy as np
 import scipy.linalg
 
 from jointdyn import _validate
-from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse
+from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
 from jointdyn.simulate import _phase
 from jointdyn.simulate._phase import EPS
 from jointdyn.structure import Structure
@@ -217,14 +217,14 @@ class StuckModal:
         rate = float(np.max(rates))
         return 1.0 / (DEFAULT_STEPS_PER_PERIOD * rate) if rate > 0 else math.inf
 
-    def integrate(self, model, t_end: float, output_times=None, modes=None) -> TimeResponse:
+    def integrate(self, model, t_end: float, output_times=None, modes=None, extrema_dofs=None) -> TimeResponse:
         """Integrate `model` from release to `t_end`.
 
         Called by :func:`jointdyn.simulate.simulate`, which validates the
         arguments; see there.
         """
         start_clock = time.perf_counter()  # the decomposition counts in the wall time
-        return _StuckModalRun(self, model, t_end, output_times, modes).run(start_clock)
+        return _StuckModalRun(self, model, t_end, output_times, modes, extrema_dofs).run(start_clock)
 
 
 # --------------------------------------------------------------------------
@@ -529,7 +529,7 @@ class _Segment:
 class _StuckModalRun:
     """One integration: coordinates, modal system, stepping and collected output."""
 
-    def __init__(self, method: StuckModal, model, t_end, output_times, modes):
+    def __init__(self, method: StuckModal, model, t_end, output_times, modes, extrema_dofs=None):
         self.method = method
         self.original = model.structure
         self.t_end = float(t_end)
@@ -548,13 +548,17 @@ class _StuckModalRun:
         self.locate = method.locate_switches
         self.system = _StuckModes(structure, self.joints)
         modal = self.system
-        blocks = [np.eye(self.n_dof)]
+        self.tracked = np.arange(self.n_dof) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
+        self.n_tracked = self.tracked.size
+        blocks = [np.eye(self.n_dof)[self.tracked]]
         if modes is not None:
             blocks.append(np.asarray(modes, dtype=float).T @ self.original.mass)
         physical_rows = np.vstack(blocks)
         self.n_signals = physical_rows.shape[0]
         self.signal_rows = (physical_rows @ basis) @ modal.to_internal  # (n_signals, m)
         self.signal_offset = physical_rows @ offset
+        #: rows giving every DOF (time history only)
+        self.dof_rows = basis @ modal.to_internal if output_times is not None else None
         self.stretch_rows = self.joints.connections @ modal.to_internal  # (n_joints, m)
         self.all_rows = np.vstack([self.stretch_rows, self.signal_rows])
         self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
@@ -1018,10 +1022,10 @@ class _StuckModalRun:
             if certified is not None:
                 rest_position = self.offset + self.basis @ certified
                 rest_position.setflags(write=False)
-        extrema = tuple(self._freeze(i) for i in range(self.n_dof))
+        extrema = per_dof(self.n_dof, self.tracked, [self._freeze(i) for i in range(self.n_tracked)])
         modal_extrema = None
-        if self.n_signals > self.n_dof:
-            modal_extrema = tuple(self._freeze(i) for i in range(self.n_dof, self.n_signals))
+        if self.n_signals > self.n_tracked:
+            modal_extrema = tuple(self._freeze(i) for i in range(self.n_tracked, self.n_signals))
         time_, displacement, velocity = self._history_arrays(history)
         final_sliders = np.array(y, dtype=float)
         final_sliders.setflags(write=False)
@@ -1182,8 +1186,8 @@ class _StuckModalRun:
             return
         local = np.clip(out[lo:hi] - seg.t0, 0.0, seg.tau)
         q, velocity = self._modal(seg, local, 1)
-        rows = self.signal_rows[: self.n_dof]
-        history["x"][:, lo:hi] = np.real(rows @ q) + self.signal_offset[: self.n_dof, None]
+        rows = self.dof_rows
+        history["x"][:, lo:hi] = np.real(rows @ q) + self.offset[:, None]
         history["v"][:, lo:hi] = np.real(rows @ velocity)
         history["next"] = hi
 
