@@ -209,10 +209,17 @@ def truss_rows(progress=None) -> list[Row]:
 
 def _chain(n_dof: int, n_joints: int):
     """A chain with `n_joints` joints spread along it, released from a ramp that stretches every
-    spring by 2 x_crit of the default joint (so every joint slips at release)."""
+    spring by 2 x_crit of the default joint (every joint is at its slip force at release), with
+    mass-proportional damping of 1% in the first stuck mode (a fixed damping coefficient would
+    make the first mode of a long chain overdamped)."""
+    from jointdyn.estimate.modal import eigenmodes
+
     joints_at = tuple(sorted({int(i) for i in np.linspace(0, n_dof - 1, n_joints).round().astype(int)}))
     ramp = 2.0 * 0.2 / 0.5 * np.arange(1, n_dof + 1)
-    return examples.chain(n_dof=n_dof, joints_at=joints_at, initial_displacement=ramp)
+    model = examples.chain(n_dof=n_dof, joints_at=joints_at, initial_displacement=ramp)
+    values, _ = eigenmodes(model.structure.stuck_stiffness(), model.structure.mass, 1)
+    damping = 2.0 * 0.01 * float(np.sqrt(values[0]))
+    return examples.chain(n_dof=n_dof, joints_at=joints_at, damping=damping, initial_displacement=ramp)
 
 
 def _truss(n_bays: int, jointed_bays: int):
@@ -230,9 +237,12 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     """Time per simulated period and peak memory of the scalable reference against size.
 
     Full modal basis up to 300 DOF, a reduced basis of 40 stuck modes plus the
-    static joint modes above (``StuckModal(n_modes=40)``).
+    static joint modes above (``StuckModal(n_modes=40)``). The extrema
+    tracked are those of the first stuck mode only (``extrema_dofs=[]``):
+    the extrema search of every DOF would cost more than the integration.
 
-    Returns the rows and the raw data ``{family: [(n_dof, n_joints, s_per_period, peak_bytes), ...]}``.
+    Returns the rows and the raw data
+    ``{family: [(n_dof, n_joints, s_per_period, peak_bytes, n_events), ...]}``.
     """
     from jointdyn.estimate.modal import eigenmodes
     from jointdyn.simulate import StuckModal
@@ -242,13 +252,18 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
         for a, b in sizes:
             model = build(a, b)
             structure = model.structure
-            values, _ = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+            values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
             period = float(2 * np.pi / np.sqrt(values[0]))
-            start = time.perf_counter()
             method = StuckModal() if structure.n_dof <= 300 else StuckModal(n_modes=40)
-            response, peak = peak_memory(lambda: simulate(model, periods * period, method=method))
-            wall = time.perf_counter() - start
-            data[family].append((structure.n_dof, structure.n_joints, wall / periods, peak))
+
+            def run(t_end):
+                return simulate(model, t_end, method=method, modes=shapes[:, :1], extrema_dofs=[])
+
+            wall, response = best_time(lambda: run(periods * period), repeat=1)
+            # peak memory on a short run, apart (tracemalloc slows allocation): the
+            # decomposition and the step matrices set it, not the run length
+            _, peak = peak_memory(lambda: run(0.05 * period))
+            data[family].append((structure.n_dof, structure.n_joints, wall / periods, peak, len(response.events)))
             if progress:
                 progress()
     rows = []
@@ -259,9 +274,9 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
         big = n >= 100
         slope_t = np.polyfit(np.log(n[big]), np.log(t[big]), 1)[0]
         slope_m = np.polyfit(np.log(n[big]), np.log(m[big]), 1)[0]
-        for n_dof, n_joints, per_period, peak in points:
+        for n_dof, n_joints, per_period, peak, n_events in points:
             rows.append(Row(f"scaling {family}", f"{n_dof} DOF / {n_joints} J", per_period,
-                            f"peak memory {peak / 2**20:.1f} MiB", "s per simulated period"))
+                            f"peak memory {peak / 2**20:.1f} MiB, {n_events} events", "s per simulated period"))
         rows.append(Row(f"scaling {family}", "fitted exponent (n >= 100)", float("nan"),
                         f"time ~ n^{slope_t:.2f}, memory ~ n^{slope_m:.2f}"))
     if out is not None:

@@ -1,0 +1,45 @@
+"""The benchmark's own arithmetic (its timings are not tested: they are printed by `jointdyn bench`)."""
+
+import numpy as np
+import pytest
+
+from jointdyn import benchmark, examples
+from jointdyn.results import Extrema, TimeResponse
+
+
+def _response(values):
+    times = np.arange(1, len(values) + 1, dtype=float)
+    return TimeResponse(method="test", dof_names=("x1",), t_end=10.0,
+                        extrema=(Extrema(times=times, values=np.asarray(values, dtype=float)),),
+                        events=(), rest_position=None, final_sliders=np.zeros(0), energy=None)
+
+
+def test_extrema_error_pairs_extrema_and_refuses_mismatched_counts():
+    reference = _response([1.0, -0.8, 0.6])
+    assert benchmark.extrema_error(reference, _response([1.0, -0.7, 0.6]), 2.0) == pytest.approx(0.05)
+    assert benchmark.extrema_error(reference, _response([1.0, -0.8]), 1.0) == 0.0  # one extremum short: paired part
+    assert benchmark.extrema_error(reference, _response([1.0]), 1.0) == np.inf
+
+
+def test_scaling_chain_is_lightly_damped_and_loaded_to_the_slip_force():
+    model = benchmark._chain(200, 20)
+    s = model.structure
+    omega = np.sqrt(np.min(np.linalg.eigvalsh(s.stuck_stiffness())))  # unit masses
+    zeta = s.damping[0, 0] / (2 * omega)
+    assert zeta == pytest.approx(0.01, rel=1e-9)
+    forces = s.joints[0].stiffness * (s.connections @ model.initial_displacement - s.release_sliders(model.initial_displacement))
+    assert np.allclose(np.abs(forces), [j.slip_force for j in s.joints])
+    assert s.n_joints == 20
+
+
+def test_scaling_rows_fit_and_plot(tmp_path, monkeypatch):
+    monkeypatch.setattr(benchmark, "SCALING_CHAINS", ((10, 1), (100, 4), (150, 6)))
+    monkeypatch.setattr(benchmark, "SCALING_TRUSSES", ((2, 1), (8, 2), (12, 2)))
+    rows, data = benchmark.scaling_rows(tmp_path, periods=0.2)
+    assert [p[0] for p in data["chain"]] == [10, 100, 150]
+    assert all(p[2] > 0 and p[3] > 0 for family in data.values() for p in family)
+    fits = [row for row in rows if row.method.startswith("fitted exponent")]
+    assert len(fits) == 2 and all("time ~ n^" in row.accuracy for row in fits)
+    assert (tmp_path / "scaling.png").stat().st_size > 1000
+    table = benchmark.format_table(rows)
+    assert "150 DOF / 6 J" in table
