@@ -304,7 +304,7 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
         f"{n_slipped} of {structure.n_joints} joints have slipped at release.\n\n"
         + _table([(k + 1, f"{f:.4f}") for k, f in enumerate(frequencies)], ["stuck mode", "frequency [Hz]"])
         + "\n\n![modes](truss_modes.png)")
-    steps = 5
+    steps = 6
     with tqdm(total=steps, desc="truss demo", disable=not progress, file=sys.stderr, leave=False) as bar:
         estimates, aa_times = {}, {}
         for variant in ("appendix", "physical"):
@@ -315,7 +315,7 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
         bar.update()
         times = np.linspace(0.0, t_end, 4001)
         start = time.perf_counter()
-        response = simulate(model, t_end, method=reference, output_times=times)
+        response = simulate(model, t_end, method=reference, output_times=times, extrema_dofs=[])
         reference_time = time.perf_counter() - start
         bar.update()
         mass = structure.mass
@@ -362,7 +362,7 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
                 joint.with_slip_force(slip_force) for joint in structure.joints)))
             est = physical.estimate(trial, t_end)
             mode = est.modes[0]
-            run = simulate(trial, t_end, method=reference, modes=mode.shape[:, None])
+            run = simulate(trial, t_end, method=reference, modes=mode.shape[:, None], extrema_dofs=[])
             _, swings = decay.half_swings(run.modal_extrema[0], mode.modal_initial_displacement)
             y0 = abs(mode.modal_initial_displacement)
             measured = float(np.mean(swings[-3:])) / y0
@@ -390,6 +390,14 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
             "looser joint can leave less vibration even though it damps less on average. Which criterion "
             "to optimise is a design decision. On the amplitude left, AA ranks these candidates "
             + ("in the same order as the reference." if same_order else "in a different order from the reference."))
+        bar.update()
+        from jointdyn import benchmark
+
+        sections.append(
+            "## Benchmark (the truss section of `jointdyn bench`)\n\n"
+            "Wall times measured in this run; the reference's accuracy is its self-convergence (extrema at "
+            "`dt` against `dt/2`) and its energy residual. `jointdyn bench` gives the other sections.\n\n"
+            "```\n" + benchmark.format_table(benchmark.truss_rows()) + "\n```")
         bar.update()
     header = ("# jointdyn: joint-dominated truss demo\n\n"
               f"Machine: {platform.machine()}, Python {platform.python_version()}, numpy {np.__version__}.\n")
