@@ -43,3 +43,12 @@ def test_scaling_rows_fit_and_plot(tmp_path, monkeypatch):
     assert (tmp_path / "scaling.png").stat().st_size > 1000
     table = benchmark.format_table(rows)
     assert "150 DOF / 6 J" in table
+
+
+def test_agreement_rows_compare_the_two_references(monkeypatch):
+    monkeypatch.setattr(benchmark, "AGREEMENT_CASES", (("chain 10 DOF/2 J", lambda: benchmark._chain(10, 2), 3.0),))
+    exact, modal = benchmark.agreement_rows()
+    assert exact.method == "exact" and modal.method == "stuck-modal"
+    error = float(modal.accuracy.split("mode 1 err ")[1].split(";")[0])
+    assert error < 1e-5  # the two methods are independent: their first-mode extrema agree
+    assert "DOFs paired" in modal.accuracy and "x faster than exact" in modal.ratio

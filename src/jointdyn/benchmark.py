@@ -163,13 +163,19 @@ def peak_memory(run):
 
 
 def format_table(rows: list[Row]) -> str:
-    head = f"{'case':<24}{'method':<30}{'wall [s]':>11}  {'accuracy':<40}{'ratio':<30}{'target':<10}{'met':<4}"
-    lines = [head, "-" * len(head)]
-    for row in rows:
-        wall = "" if np.isnan(row.wall_time_s) else f"{row.wall_time_s:.3e}"
-        lines.append(f"{row.case:<24}{row.method:<30}{wall:>11}  {row.accuracy:<40}{row.ratio:<30}"
-                     f"{row.target:<10}{row.met:<4}")
-    return "\n".join(lines)
+    """Plain-text table of `rows`, each column as wide as its longest entry."""
+    head = ("case", "method", "wall [s]", "accuracy", "ratio", "target", "met")
+    body = [(row.case, row.method, "" if np.isnan(row.wall_time_s) else f"{row.wall_time_s:.3e}", row.accuracy,
+             row.ratio, row.target, row.met) for row in rows]
+    widths = [max(len(line[k]) for line in [head, *body]) for k in range(len(head))]
+
+    def line(cells):
+        return "  ".join(cell.rjust(w) if k == 2 else cell.ljust(w) for k, (cell, w) in enumerate(zip(cells, widths))).rstrip()
+
+    text = [line(head)]
+    text.append("-" * len(text[0]))
+    text += [line(cells) for cells in body]
+    return "\n".join(text)
 
 
 def truss_rows(progress=None) -> list[Row]:
@@ -204,6 +210,60 @@ def truss_rows(progress=None) -> list[Row]:
         rows.append(Row(case, "stuck-modal, dt/2", fine_wall, f"dt vs dt/2 extrema diff {extrema_error(fine, response, scale):.1e} x0"))
     if progress:
         progress()
+    return rows
+
+
+def _small_truss(n_bays: int, tip_load: float):
+    from jointdyn.truss import MemberSelection, TrussSpec, build_truss
+
+    spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, n_bays - 1)), tip_load=(tip_load, 0.0))
+    return build_truss(spec).model
+
+
+#: (label, model builder, periods) of the stuck-modal against exact comparison
+AGREEMENT_CASES = (
+    ("chain 30 DOF/5 J", lambda: _chain(30, 5), 5.0),
+    ("chain 100 DOF/20 J", lambda: _chain(100, 20), 2.0),
+    ("truss 4 bays", lambda: _small_truss(4, 300.0), 5.0),
+    ("truss 6 bays", lambda: _small_truss(6, 200.0), 5.0),
+)
+
+
+def agreement_rows(progress=None) -> list[Row]:
+    """The scalable reference (stuck-modal, default step T1/400) against exact where both run.
+
+    Accuracy: first-mode extrema (``max |y - y_exact| / max |y_exact|``), the
+    fraction of DOFs whose extrema pair up and their worst error over
+    ``max |x0|``, stick/slip event counts, energy residuals.
+    """
+    from jointdyn.estimate.modal import eigenmodes
+    from jointdyn.simulate import StuckModal
+
+    rows = []
+    for label, build, periods in AGREEMENT_CASES:
+        model = build()
+        structure = model.structure
+        values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+        t_end = periods * float(2 * np.pi / np.sqrt(values[0]))
+        case = f"{label}, {periods:g} T1"
+        t_exact, exact = best_time(lambda: simulate(model, t_end, modes=shapes), repeat=1)
+        t_modal, other = best_time(lambda: simulate(model, t_end, method=StuckModal(), modes=shapes), repeat=1)
+        y_ref, y = exact.modal_extrema[0], other.modal_extrema[0]
+        if len(y_ref) == len(y) and len(y):
+            mode_error = f"{float(np.max(np.abs(y.values - y_ref.values)) / np.max(np.abs(y_ref.values))):.1e}"
+        else:
+            mode_error = f"{len(y)} vs {len(y_ref)} extrema"
+        scale = float(np.max(np.abs(model.initial_displacement)))
+        paired = [(a, b) for a, b in zip(exact.extrema, other.extrema) if len(a) == len(b)]
+        dof_error = max((float(np.max(np.abs(a.values - b.values))) for a, b in paired if len(a)), default=0.0)
+        rows.append(Row(case, "exact", t_exact, f"energy residual {exact.energy.relative_residual:.1e}, "
+                                                f"{len(exact.events)} events"))
+        rows.append(Row(case, "stuck-modal", t_modal,
+                        f"mode 1 err {mode_error}; DOFs paired {len(paired)}/{structure.n_dof}, "
+                        f"err {dof_error / scale:.1e} x0; {len(other.events)} events; energy residual "
+                        f"{other.energy.relative_residual:.1e}", f"{t_exact / t_modal:.1f}x faster than exact"))
+        if progress:
+            progress()
     return rows
 
 
@@ -286,7 +346,7 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     return rows, data
 
 
-def run(out, sections=("single-dof", "two-dof", "truss", "scaling"), progress=False) -> Path:
+def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling"), progress=False) -> Path:
     """Run the chosen benchmark sections, print the table and write ``benchmark.md`` into `out`."""
     import platform
     import sys
@@ -295,7 +355,7 @@ def run(out, sections=("single-dof", "two-dof", "truss", "scaling"), progress=Fa
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3,
+    counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3, "agreement": len(AGREEMENT_CASES),
               "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES)}
     rows = []
     with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=not progress, file=sys.stderr,
@@ -303,6 +363,7 @@ def run(out, sections=("single-dof", "two-dof", "truss", "scaling"), progress=Fa
         runners = {"single-dof": lambda: single_dof_rows(progress=bar.update),
                    "two-dof": lambda: two_dof_rows(progress=bar.update),
                    "truss": lambda: truss_rows(progress=bar.update),
+                   "agreement": lambda: agreement_rows(progress=bar.update),
                    "scaling": lambda: scaling_rows(out, progress=bar.update)[0]}
         for section in sections:
             new_rows = runners[section]()
