@@ -197,20 +197,36 @@ def truss_rows(progress=None) -> list[Row]:
                         "", "< 2 s", "yes" if wall < 2.0 else "no"))
     if progress:
         progress()
-    reference = StuckModal()
-    wall, response = best_time(lambda: simulate(model, t_end, method=reference), repeat=1)
-    dt = response.diagnostics.get("dt")
-    rows.append(Row(case, "stuck-modal, 20 periods", wall, f"energy residual {response.energy.relative_residual:.1e}",
-                    f"dt = {dt:.3g} s" if dt else "", "< 120 s", "yes" if wall < 120.0 else "no"))
+    _, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+    wall, response = best_time(lambda: simulate(model, t_end, method=StuckModal(), modes=shapes), repeat=1)
+    dt = response.diagnostics["dt"]
+    rows.append(Row(case, "stuck-modal, 20 periods", wall,
+                    f"energy residual {response.energy.relative_residual:.1e}, {len(response.events)} events",
+                    f"dt = {dt:.3g} s", "< 120 s", "yes" if wall < 120.0 else "no"))
     if progress:
         progress()
-    if dt:
-        fine_wall, fine = best_time(lambda: simulate(model, t_end, method=StuckModal(dt=dt / 2)), repeat=1)
-        scale = float(np.max(np.abs(model.initial_displacement)))
-        rows.append(Row(case, "stuck-modal, dt/2", fine_wall, f"dt vs dt/2 extrema diff {extrema_error(fine, response, scale):.1e} x0"))
+    fine_wall, fine = best_time(lambda: simulate(model, t_end, method=StuckModal(dt=dt / 2), modes=shapes), repeat=1)
+    rows.append(Row(case, "stuck-modal, dt/2", fine_wall, f"dt/2 as reference: {_paired_accuracy(fine, response, model)}"))
     if progress:
         progress()
     return rows
+
+
+def _paired_accuracy(reference, other, model) -> str:
+    """Mode-1 extrema error over ``max |y_ref|``; DOFs whose extrema pair up, and their error over ``max |x0|``.
+
+    DOFs whose extrema counts differ (high-frequency wiggles resolved by one
+    method and not the other) are counted, not compared.
+    """
+    y_ref, y = reference.modal_extrema[0], other.modal_extrema[0]
+    if len(y_ref) == len(y) and len(y):
+        mode_error = f"{float(np.max(np.abs(y.values - y_ref.values)) / np.max(np.abs(y_ref.values))):.1e}"
+    else:
+        mode_error = f"{len(y)} vs {len(y_ref)} extrema"
+    scale = float(np.max(np.abs(model.initial_displacement)))
+    paired = [(a, b) for a, b in zip(reference.extrema, other.extrema) if len(a) == len(b)]
+    dof_error = max((float(np.max(np.abs(a.values - b.values))) for a, b in paired if len(a)), default=0.0)
+    return f"mode 1 err {mode_error}; DOFs paired {len(paired)}/{len(reference.extrema)}, err {dof_error / scale:.1e} x0"
 
 
 def _small_truss(n_bays: int, tip_load: float):
@@ -248,19 +264,10 @@ def agreement_rows(progress=None) -> list[Row]:
         case = f"{label}, {periods:g} T1"
         t_exact, exact = best_time(lambda: simulate(model, t_end, modes=shapes), repeat=1)
         t_modal, other = best_time(lambda: simulate(model, t_end, method=StuckModal(), modes=shapes), repeat=1)
-        y_ref, y = exact.modal_extrema[0], other.modal_extrema[0]
-        if len(y_ref) == len(y) and len(y):
-            mode_error = f"{float(np.max(np.abs(y.values - y_ref.values)) / np.max(np.abs(y_ref.values))):.1e}"
-        else:
-            mode_error = f"{len(y)} vs {len(y_ref)} extrema"
-        scale = float(np.max(np.abs(model.initial_displacement)))
-        paired = [(a, b) for a, b in zip(exact.extrema, other.extrema) if len(a) == len(b)]
-        dof_error = max((float(np.max(np.abs(a.values - b.values))) for a, b in paired if len(a)), default=0.0)
         rows.append(Row(case, "exact", t_exact, f"energy residual {exact.energy.relative_residual:.1e}, "
                                                 f"{len(exact.events)} events"))
         rows.append(Row(case, "stuck-modal", t_modal,
-                        f"mode 1 err {mode_error}; DOFs paired {len(paired)}/{structure.n_dof}, "
-                        f"err {dof_error / scale:.1e} x0; {len(other.events)} events; energy residual "
+                        f"{_paired_accuracy(exact, other, model)}; {len(other.events)} events; energy residual "
                         f"{other.energy.relative_residual:.1e}", f"{t_exact / t_modal:.1f}x faster than exact"))
         if progress:
             progress()
