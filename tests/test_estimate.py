@@ -186,3 +186,50 @@ def test_modal_half_cycle_of_uncoupled_dofs_is_the_single_dof_half_cycle():
     # mode 2 (the stiffer one, mass-normalised: y = sqrt(2) b); times identical, values scaled by sqrt(2)
     np.testing.assert_allclose(result.extrema[1].times, single.extrema[0].times, rtol=1e-12)
     np.testing.assert_allclose(result.extrema[1].values, np.sqrt(2.0) * single.extrema[0].values, rtol=1e-12)
+
+
+@pytest.mark.parametrize("eps", examples.FIGURE_2_EPS)
+def test_half_cycle_stuck_steps_in_closed_form_equal_the_step_by_step_loop(eps):
+    # below x_crit a Jenkins joint is exactly stuck, so the closed-form tail must equal
+    # Eqs. (14)-(15) applied swing by swing (what an opaque joint gets)
+    model = examples.single_dof(eps)
+    joint = model.structure.joints[0]
+    opaque = Model(model.structure.with_joint("J1", OpaqueJoint(joint)), model.initial_displacement)
+    fast, slow = HalfCycle().estimate(model, 100.0), HalfCycle().estimate(opaque, 100.0)
+    np.testing.assert_allclose(fast.extrema[0].times, slow.extrema[0].times, rtol=1e-13)
+    np.testing.assert_allclose(fast.extrema[0].values, slow.extrema[0].values, rtol=1e-13)
+    np.testing.assert_allclose(fast.envelope, slow.envelope, rtol=1e-13)
+
+
+def test_half_cycle_max_extrema_is_enforced_in_the_stuck_phase_too():
+    model = examples.single_dof(0.5, b0=5.0)
+    with pytest.raises(RuntimeError, match="more than 10 extrema"):
+        HalfCycle(max_extrema=10).estimate(model, 100.0)
+    assert len(HalfCycle(max_extrema=31).estimate(model, 100.0).extrema[0]) == 30
+
+
+def test_aa_envelope_is_the_piecewise_decay_on_the_grid_plus_the_handover_time():
+    model = examples.single_dof(0.5, b0=5.0)
+    result = AmplitudeAveraging(n_envelope=50).estimate(model, 100.0)
+    lin = result.linearized
+    sigma, sigma_stuck = lin.zeta * lin.omega, 0.01
+    t_handover = np.log(5.0) / sigma
+    t = np.unique(np.concatenate([np.linspace(0.0, 100.0, 50), [t_handover]]))
+    expected = np.where(t <= t_handover, 5.0 * np.exp(-sigma * t), np.exp(-sigma_stuck * (t - t_handover)))
+    np.testing.assert_allclose(result.envelope_time, t, rtol=1e-15)
+    np.testing.assert_allclose(result.envelope[0], expected, rtol=1e-13)
+    # each result owns its arrays (the uniform grid is cached between calls)
+    again = AmplitudeAveraging(n_envelope=50).estimate(model, 100.0)
+    assert not np.shares_memory(result.envelope_time, again.envelope_time)
+    result.envelope_time[0] = -1.0
+    assert again.envelope_time[0] == 0.0
+
+
+def test_linear_extrema_stop_where_the_values_underflow():
+    from jointdyn.estimate import _decay
+
+    times, values = _decay.linear_extrema(0.0, 1.0, 50.0, 1.0, 100.0)
+    assert 0 < len(times) < int(100.0 / np.pi)
+    assert np.all(values != 0.0)
+    np.testing.assert_allclose(times, np.pi * np.arange(1, len(times) + 1), rtol=1e-15)
+    np.testing.assert_allclose(values, (-1.0) ** np.arange(1, len(times) + 1) * np.exp(-50.0 * times), rtol=1e-13)

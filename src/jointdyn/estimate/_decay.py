@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -20,15 +22,18 @@ def linear_extrema(t_start: float, value: float, sigma: float, omega_d: float, t
     """
     if omega_d <= 0.0 or t_stop <= t_start:
         return np.empty(0), np.empty(0)
-    half_period = np.pi / omega_d
-    count = int(np.floor((t_stop - t_start) / half_period * (1 + 1e-15)))
+    half_period = math.pi / omega_d
+    count = math.floor((t_stop - t_start) / half_period * (1 + 1e-15))
     k = np.arange(1, count + 1)
     times = t_start + k * half_period
-    values = value * (-1.0) ** k * np.exp(-sigma * k * half_period)
-    keep = np.abs(values) > 0.0
-    return times[keep], values[keep]
+    values = value * np.exp(-sigma * k * half_period)
+    values[::2] *= -1.0  # the 1st, 3rd, ... extremum has the opposite sign to `value`
+    if count and not abs(values[-1]) > 0.0:  # underflow; |values| never grow, so the zeros trail
+        keep = np.abs(values) > 0.0
+        return times[keep], values[keep]
+    return times, values
 
 
 def damped_frequency(omega_n: float, zeta: float) -> float:
     """``omega_n sqrt(1 - zeta^2)`` (rad/s), 0 when ``zeta >= 1``."""
-    return omega_n * np.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0
+    return omega_n * math.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0

@@ -5,12 +5,21 @@ connection factor ``beta_j`` (stretch ``beta_j x``). At displacement
 amplitude ``B`` joint ``j`` sees the stretch amplitude ``A_j = |beta_j| B``
 and adds ``beta_j^2 F_c,j(A_j) / A_j`` to the stiffness and
 ``beta_j^2 (-F_s,j(A_j) / A_j) / omega`` to the damping (Eqs. 7-9).
+
+The estimators evaluate these once per half swing, so :class:`SingleDof`
+reads the structure into plain floats once and works with ``math``; the
+functions taking a :class:`~jointdyn.structure.Structure` are for one-off
+calls.
 """
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
 
+from jointdyn.estimate import _decay
 from jointdyn.joints import jenkins
 from jointdyn.structure import Structure
 
@@ -23,52 +32,109 @@ def require_single_dof(structure: Structure, method: str) -> None:
         )
 
 
-def _factors(structure: Structure) -> np.ndarray:
-    return np.abs(structure.connections[:, 0])
+class SingleDof(NamedTuple):
+    """A single-DOF structure as plain floats (read once with :meth:`of`).
+
+    Attributes
+    ----------
+    mass, stiffness, damping : float
+        ``m``, ``k`` (joints excluded) and ``c`` (mass, force/length,
+        force*time/length).
+    joints : tuple of (Joint, float)
+        Each joint with its connection factor ``|beta_j|`` (-).
+    """
+
+    mass: float
+    stiffness: float
+    damping: float
+    joints: tuple
+
+    @classmethod
+    def of(cls, structure: Structure) -> "SingleDof":
+        factors = map(abs, structure.connections[:, 0].tolist())
+        return cls(structure.mass.item(), structure.stiffness.item(), structure.damping.item(),
+                   tuple(zip(structure.joints, factors)))
+
+    def linear_limit(self) -> float:
+        """Displacement amplitude below which every joint is linear (length)."""
+        return min((joint.linear_limit / beta for joint, beta in self.joints), default=math.inf)
+
+    def exactly_stuck_limit(self) -> float:
+        """Displacement amplitude up to which :meth:`joint_terms` gives the stuck system (length).
+
+        A Jenkins joint is a linear spring of its stiffness, dissipating
+        nothing, up to the stretch amplitude ``x_crit`` (closed form), so with
+        Jenkins joints only this is :meth:`linear_limit`. Other joints are
+        linear below their linear limit only to within their model (a
+        measured joint interpolates its stiffness there): then it is 0.
+        """
+        if all(isinstance(joint, jenkins.JenkinsJoint) for joint, _ in self.joints):
+            return self.linear_limit()
+        return 0.0
+
+    def joint_terms(self, amplitude: float) -> tuple[float, float]:
+        """``(sum beta^2 F_c/A, sum beta^2 (-F_s/A))`` at displacement amplitude `amplitude` (length).
+
+        The joints' instantaneous stiffness (force/length) and dissipation
+        term (force/length; damping = term / omega).
+        """
+        stiffness = 0.0
+        dissipation = 0.0
+        for joint, beta in self.joints:
+            stretch = beta * amplitude
+            if stretch <= 0.0:
+                stiffness += beta**2 * joint.stuck_stiffness
+                continue
+            f_c, f_s = joint.fourier_coefficients(stretch)
+            stiffness += beta**2 * f_c / stretch
+            dissipation += beta**2 * (-f_s) / stretch
+        return float(stiffness), float(dissipation)
+
+    def instantaneous_properties(self, amplitude: float) -> dict:
+        """Instantaneous ``k_eff, c_eff, omega_n, zeta, omega_d`` at displacement amplitude `amplitude`.
+
+        See :func:`jointdyn.estimate.half_cycle.instantaneous_properties`
+        (paper, Eqs. 8-13).
+        """
+        joint_stiffness, joint_dissipation = self.joint_terms(amplitude)
+        stiffness = self.stiffness + joint_stiffness
+        omega_n = math.sqrt(stiffness / self.mass)
+        damping = self.damping + joint_dissipation / omega_n
+        zeta = damping / (2.0 * math.sqrt(self.mass * stiffness))
+        omega_d = _decay.damped_frequency(omega_n, zeta)
+        return {"stiffness": stiffness, "damping": damping, "omega_n": omega_n, "zeta": zeta, "omega_d": omega_d}
+
+    def mean_joint_terms(self, lower: float, upper: float) -> tuple[float, float]:
+        """Means of :meth:`joint_terms` over displacement amplitudes ``[lower, upper]`` (length).
+
+        Closed form for Jenkins joints (:func:`jointdyn.joints.jenkins.mean_coefficients`),
+        composite Gauss-Legendre quadrature (:func:`_mean_by_quadrature`) for any other joint.
+        """
+        stiffness = 0.0
+        dissipation = 0.0
+        for joint, beta in self.joints:
+            if isinstance(joint, jenkins.JenkinsJoint):
+                k_mean, d_mean = jenkins.mean_coefficients(joint, beta * lower, beta * upper)
+            else:
+                k_mean, d_mean = _mean_by_quadrature(joint, beta * lower, beta * upper)
+            stiffness += beta**2 * k_mean
+            dissipation += beta**2 * d_mean
+        return stiffness, dissipation
 
 
 def linear_limit(structure: Structure) -> float:
     """Displacement amplitude below which every joint is linear (length)."""
-    if structure.n_joints == 0:
-        return np.inf
-    return float(min(joint.linear_limit / beta for joint, beta in zip(structure.joints, _factors(structure))))
+    return SingleDof.of(structure).linear_limit()
 
 
 def joint_terms(structure: Structure, amplitude: float) -> tuple[float, float]:
-    """``(sum beta^2 F_c/A, sum beta^2 (-F_s/A))`` at displacement amplitude `amplitude`.
-
-    Returns the joints' instantaneous stiffness (force/length) and
-    dissipation term (force/length; damping = term / omega).
-    """
-    stiffness = 0.0
-    dissipation = 0.0
-    for joint, beta in zip(structure.joints, _factors(structure)):
-        stretch = beta * amplitude
-        if stretch <= 0.0:
-            stiffness += beta**2 * joint.stuck_stiffness
-            continue
-        f_c, f_s = joint.fourier_coefficients(stretch)
-        stiffness += beta**2 * f_c / stretch
-        dissipation += beta**2 * (-f_s) / stretch
-    return float(stiffness), float(dissipation)
+    """:meth:`SingleDof.joint_terms` of `structure` at displacement amplitude `amplitude`."""
+    return SingleDof.of(structure).joint_terms(amplitude)
 
 
 def mean_joint_terms(structure: Structure, lower: float, upper: float) -> tuple[float, float]:
-    """Means of :func:`joint_terms` over displacement amplitudes ``[lower, upper]``.
-
-    Closed form for Jenkins joints (:func:`jointdyn.joints.jenkins.mean_coefficients`),
-    adaptive quadrature (``scipy.integrate.quad``) for any other joint.
-    """
-    stiffness = 0.0
-    dissipation = 0.0
-    for joint, beta in zip(structure.joints, _factors(structure)):
-        if isinstance(joint, jenkins.JenkinsJoint):
-            k_mean, d_mean = jenkins.mean_coefficients(joint, beta * lower, beta * upper)
-        else:
-            k_mean, d_mean = _mean_by_quadrature(joint, beta * lower, beta * upper)
-        stiffness += beta**2 * k_mean
-        dissipation += beta**2 * d_mean
-    return stiffness, dissipation
+    """:meth:`SingleDof.mean_joint_terms` of `structure` over ``[lower, upper]``."""
+    return SingleDof.of(structure).mean_joint_terms(lower, upper)
 
 
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(16)

@@ -19,6 +19,8 @@ Eq. 27 as corrected in NOTES.md).
 
 from __future__ import annotations
 
+import functools
+import math
 import time
 from dataclasses import dataclass
 
@@ -27,7 +29,6 @@ from scipy import integrate
 
 from jointdyn import _validate
 from jointdyn.estimate import _decay, _single_dof
-from jointdyn.estimate.half_cycle import instantaneous_properties
 from jointdyn.results import DecayEstimate, Extrema, LinearizedSystem
 from jointdyn.structure import Model, Structure
 
@@ -39,9 +40,13 @@ def b0_star(structure: Structure, amplitude: float) -> dict:
 
     inf for a joint whose linear limit is 0 (it dissipates at any amplitude).
     """
+    return _b0_star(_single_dof.SingleDof.of(structure), amplitude)
+
+
+def _b0_star(sdf: _single_dof.SingleDof, amplitude: float) -> dict:
     return {
-        joint.name: float(abs(beta) * amplitude / joint.linear_limit) if joint.linear_limit > 0 else float("inf")
-        for joint, beta in zip(structure.joints, structure.connections[:, 0])
+        joint.name: beta * amplitude / joint.linear_limit if joint.linear_limit > 0 else math.inf
+        for joint, beta in sdf.joints
     }
 
 
@@ -73,27 +78,29 @@ def linearize(structure: Structure, amplitude: float, lower: float | None = None
     amplitude = abs(_validate.real_scalar("amplitude", amplitude))
     if frequency not in FREQUENCIES:
         raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {frequency!r}")
-    if lower is None:
-        lower = _single_dof.linear_limit(structure)
-    else:
+    if lower is not None:
         lower = _validate.non_negative("lower", lower)
-    mass = float(structure.mass[0, 0])
-    k_linear = float(structure.stiffness[0, 0])
-    c_linear = float(structure.damping[0, 0])
+    return _linearize(_single_dof.SingleDof.of(structure), amplitude, lower, frequency)
+
+
+def _linearize(sdf: _single_dof.SingleDof, amplitude: float, lower: float | None, frequency: str) -> LinearizedSystem:
+    """:func:`linearize` of a structure already read into `sdf`, arguments already checked."""
+    if lower is None:
+        lower = sdf.linear_limit()
+    mass, k_linear, c_linear = sdf.mass, sdf.stiffness, sdf.damping
     if amplitude <= lower:
-        k_joint, _ = _single_dof.joint_terms(structure, amplitude)
+        k_joint, _ = sdf.joint_terms(amplitude)
         friction_damping = 0.0
         lower = amplitude
     else:
-        k_joint, dissipation = _single_dof.mean_joint_terms(structure, lower, amplitude)
+        k_joint, dissipation = sdf.mean_joint_terms(lower, amplitude)
         if frequency == "averaged":
-            friction_damping = dissipation / np.sqrt((k_linear + k_joint) / mass)
+            friction_damping = dissipation / math.sqrt((k_linear + k_joint) / mass)
         else:
             def integrand(b):
-                props = instantaneous_properties(structure, b)
-                return props["damping"] - c_linear
+                return sdf.instantaneous_properties(b)["damping"] - c_linear
 
-            points = [p for p in (joint.linear_limit for joint in structure.joints) if lower < p < amplitude]
+            points = [p for p in (joint.linear_limit for joint, _ in sdf.joints) if lower < p < amplitude]
             friction_damping = integrate.quad(integrand, lower, amplitude, points=points or None, limit=200)[0] / (amplitude - lower)
     stiffness = k_linear + k_joint
     damping = c_linear + friction_damping
@@ -103,9 +110,9 @@ def linearize(structure: Structure, amplitude: float, lower: float | None = None
         damping=damping,
         friction_stiffness=k_joint,
         friction_damping=friction_damping,
-        omega=float(np.sqrt(stiffness / mass)),
-        zeta=float(damping / (2.0 * np.sqrt(mass * stiffness))),
-        b0_star=b0_star(structure, amplitude),
+        omega=math.sqrt(stiffness / mass),
+        zeta=damping / (2.0 * math.sqrt(mass * stiffness)),
+        b0_star=_b0_star(sdf, amplitude),
         amplitude_range=(float(lower), float(amplitude)),
     )
 
@@ -135,9 +142,10 @@ class AmplitudeAveraging:
         _single_dof.require_single_dof(structure, self.name)
         start = time.perf_counter()
         x0 = float(model.initial_displacement[0])
-        linear = linearize(structure, abs(x0), frequency=self.frequency)
-        b_lin = min(_single_dof.linear_limit(structure), abs(x0))
-        stuck = instantaneous_properties(structure, 0.0)
+        sdf = _single_dof.SingleDof.of(structure)
+        linear = _linearize(sdf, abs(x0), None, self.frequency)
+        b_lin = linear.amplitude_range[0]  # min(B_lin, |x0|): where the averaged decay hands over
+        stuck = sdf.instantaneous_properties(0.0)
         times, values, envelope_time, envelope = decay_with_handover(
             x0, b_lin, linear.zeta * linear.omega, _decay.damped_frequency(linear.omega, linear.zeta),
             stuck["zeta"] * stuck["omega_n"], stuck["omega_d"], t_end, self.n_envelope,
@@ -170,6 +178,8 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
         The same for the stuck linear system.
     t_end : float
     n_envelope : int
+        Points of the uniform envelope grid on ``[0, t_end]``; the handover
+        time (if before `t_end`) is added to it.
 
     Returns
     -------
@@ -177,24 +187,38 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
     """
     amplitude = abs(x0)
     if amplitude > b_lin > 0.0 and sigma > 0.0:
-        t_handover = np.log(amplitude / b_lin) / sigma
+        t_handover = math.log(amplitude / b_lin) / sigma
     else:
-        t_handover = 0.0 if amplitude <= b_lin else np.inf
-    times, values = _decay.linear_extrema(0.0, x0, sigma, omega_d, min(t_handover, t_end))
+        t_handover = 0.0 if amplitude <= b_lin else math.inf
+    t_switch = min(t_handover, t_end)
+    times, values = _decay.linear_extrema(0.0, x0, sigma, omega_d, t_switch)
     if t_handover < t_end:
         if len(times):
             t_last, v_last = times[-1], values[-1]
         else:  # no slipping extremum (overdamped averaged system): restart at the handover itself
             t_last, v_last = t_handover, x0
         # restart at the last slipping extremum with the amplitude the stuck envelope gives there
-        v_start = np.sign(v_last) * b_lin * np.exp(-sigma_stuck * (t_last - t_handover))
+        v_start = np.sign(v_last) * b_lin * math.exp(-sigma_stuck * (t_last - t_handover))
         more_t, more_v = _decay.linear_extrema(t_last, v_start, sigma_stuck, omega_d_stuck, t_end)
-        times = np.concatenate([times, more_t])
-        values = np.concatenate([values, more_v])
-    envelope_time = np.unique(np.concatenate([np.linspace(0.0, t_end, n_envelope), [min(t_handover, t_end)]]))
-    envelope = np.where(
-        envelope_time <= t_handover,
-        amplitude * np.exp(-sigma * envelope_time),
-        b_lin * np.exp(-sigma_stuck * (envelope_time - t_handover)),
-    )
+        times = np.concatenate((times, more_t))
+        values = np.concatenate((values, more_v))
+    # the uniform grid with t_switch in its place; the averaged decay holds up to and including it
+    grid = _uniform_grid(float(t_end), n_envelope)
+    i = int(grid.searchsorted(t_switch))
+    if i < len(grid) and grid[i] == t_switch:
+        envelope_time = grid.copy()
+    else:
+        envelope_time = np.concatenate((grid[:i], [t_switch], grid[i:]))
+    envelope = np.concatenate((
+        amplitude * np.exp(-sigma * envelope_time[:i + 1]),
+        b_lin * np.exp(-sigma_stuck * (envelope_time[i + 1:] - t_handover)),
+    ))
     return times, values, envelope_time, envelope
+
+
+@functools.lru_cache(maxsize=16)
+def _uniform_grid(t_end: float, n_points: int) -> np.ndarray:
+    """``linspace(0, t_end, n_points)``, read-only; kept because estimates repeat the same grid."""
+    grid = np.linspace(0.0, t_end, n_points)
+    grid.setflags(write=False)
+    return grid

@@ -11,12 +11,13 @@ instantaneous stiffness and damping at amplitude ``|B_i|`` (Eqs. 8-13)::
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from jointdyn.estimate import _single_dof
+from jointdyn.estimate import _decay, _single_dof
 from jointdyn.results import DecayEstimate, Extrema
 from jointdyn.structure import Model
 
@@ -37,38 +38,42 @@ def instantaneous_properties(structure, amplitude: float) -> dict:
         ``stiffness`` (force/length), ``damping`` (force*time/length),
         ``omega_n``, ``omega_d`` (rad/s), ``zeta`` (-), paper Eqs. (8)-(13).
     """
-    mass = float(structure.mass[0, 0])
-    joint_stiffness, joint_dissipation = _single_dof.joint_terms(structure, amplitude)
-    stiffness = float(structure.stiffness[0, 0]) + joint_stiffness
-    omega_n = np.sqrt(stiffness / mass)
-    damping = float(structure.damping[0, 0]) + joint_dissipation / omega_n
-    zeta = damping / (2.0 * np.sqrt(mass * stiffness))
-    omega_d = omega_n * np.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0
-    return {"stiffness": stiffness, "damping": damping, "omega_n": omega_n, "zeta": zeta, "omega_d": omega_d}
+    return _single_dof.SingleDof.of(structure).instantaneous_properties(amplitude)
 
 
 def _half_cycle_extrema(structure, x0: float, t_end: float, max_extrema: int):
-    """Extrema of Eqs. (14)-(15) for a single-DOF structure released from `x0`."""
+    """Extrema of Eqs. (14)-(15) for a single-DOF structure released from `x0`.
+
+    Once the amplitude is down to where every joint is exactly stuck
+    (:meth:`~jointdyn.estimate._single_dof.SingleDof.exactly_stuck_limit`),
+    every further step is that of the stuck linear system, so the remaining
+    extrema are its closed-form ones (:func:`~jointdyn.estimate._decay.linear_extrema`).
+    """
+    sdf = _single_dof.SingleDof.of(structure)
+    stuck_limit = sdf.exactly_stuck_limit()
     value = float(x0)
     t = 0.0
     times, values = [], []
-    while len(times) < max_extrema:
-        if value == 0.0:
-            break
-        props = instantaneous_properties(structure, abs(value))
-        if props["omega_d"] <= 0.0:
-            break
-        t_next = t + np.pi / props["omega_d"]
-        if t_next > t_end:
-            break
+    while abs(value) > stuck_limit:
+        if len(times) >= max_extrema:
+            raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
+        props = sdf.instantaneous_properties(abs(value))
+        half_period = math.pi / props["omega_d"] if props["omega_d"] > 0.0 else math.inf  # inf: overdamped
+        if t + half_period > t_end:
+            return np.array(times), np.array(values)
         zeta = props["zeta"]
-        value = -value * np.exp(-zeta * np.pi / np.sqrt(1.0 - zeta**2))
-        t = t_next
+        t = t + half_period
+        value = -value * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta**2))
         times.append(t)
         values.append(value)
-    else:
+    if value == 0.0:  # released at rest at the equilibrium (or decayed below the smallest float)
+        return np.array(times), np.array(values)
+    stuck = sdf.instantaneous_properties(0.0)
+    if stuck["omega_d"] * (t_end - t) / math.pi >= max_extrema - len(times):
         raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
-    return np.array(times), np.array(values)
+    sigma = stuck["zeta"] * stuck["omega_n"]
+    more_times, more_values = _decay.linear_extrema(t, value, sigma, stuck["omega_d"], t_end)
+    return np.concatenate((times, more_times)), np.concatenate((values, more_values))
 
 
 @dataclass(frozen=True)

@@ -278,17 +278,24 @@ def average_damping_star(b0_star):
     return float(value) if value.ndim == 0 else value
 
 
-def _integral_stiffness_star(b_star):
-    """``G(u) = integral_0^u k_e*(s) ds`` (``k_e* = 1`` below 1), closed form."""
-    u = np.asarray(b_star, dtype=float)
-    above = 1.0 + (_stiffness_star_antiderivative(np.maximum(u, 1.0)) - np.pi) / np.pi
-    return np.where(u <= 1.0, u, above)
+def _integral_stiffness_star(b_star: float) -> float:
+    """``G(u) = integral_0^u k_e*(s) ds`` (``k_e* = 1`` below 1), closed form.
+
+    Scalar (``math``) form of :func:`_stiffness_star_antiderivative` for
+    :func:`mean_coefficients`, which the estimators call once per estimate.
+    """
+    if b_star <= 1.0:
+        return b_star
+    w = math.sqrt(b_star - 1.0)
+    theta = math.pi - 2.0 * math.atan(w)
+    antiderivative = b_star * theta - 2.0 * w + 8.0 * math.atan(w) - 4.0 * w / b_star
+    return 1.0 + (antiderivative - math.pi) / math.pi
 
 
-def _integral_damping_star(b_star):
+def _integral_damping_star(b_star: float) -> float:
     """``H(u) = integral_0^u c_e*(s) ds = (2/pi)(ln u + 1/u - 1)`` for ``u >= 1``, else 0."""
-    u = np.maximum(np.asarray(b_star, dtype=float), 1.0)
-    return 2.0 / np.pi * (np.log(u) + 1.0 / u - 1.0)
+    u = max(b_star, 1.0)
+    return 2.0 / math.pi * (math.log(u) + 1.0 / u - 1.0)
 
 
 def mean_coefficients(joint: JenkinsJoint, lower, upper):
