@@ -256,6 +256,79 @@ def test_physical_fixed_point_residual(make, x0):
         assert distance < 1e-9
 
 
+def small_slipping_truss():
+    """6 bays, the longerons of bays 0-2 jointed, 200 N tip load: 84 DOF, 8 of 12 joints slip in the push.
+
+    Its fitting modes and the bending pairs are (nearly) repeated: before the
+    clusters and the sign-blind convergence test this iteration did not settle
+    with all modes (change 2.0 after 200 passes, a sign flip; with the new
+    test but clusters only at 1e-6, change 1.0).
+    """
+    from dataclasses import replace
+
+    from jointdyn import truss
+
+    spec = replace(truss.TrussSpec.default(), n_bays=6, jointed=truss.MemberSelection(("longeron",), (0, 2)),
+                   tip_load=(200.0, 0.0))
+    return truss.build_truss(spec).model
+
+
+def subspace_sine(old, new, mass):
+    """Sine of the largest principal angle between two mass-orthonormal blocks (own code, via the residual)."""
+    residual = new - old @ (old.T @ mass @ new)
+    return np.sqrt(max(np.linalg.eigvalsh(residual.T @ mass @ residual).max(), 0.0))
+
+
+def eigenvalue_clusters(values, tolerance):
+    """Index ranges of eigenvalues within `tolerance` (relative) of the first of their group."""
+    ranges, start = [], 0
+    while start < len(values):
+        stop = start + 1
+        while stop < len(values) and values[stop] - values[start] <= tolerance * values[stop]:
+            stop += 1
+        ranges.append((start, stop))
+        start = stop
+    return ranges
+
+
+def test_physical_all_modes_of_a_truss_reach_the_fixed_point_and_agree_with_ten_modes():
+    model = small_slipping_truss()
+    structure, x0, mass = model.structure, model.initial_displacement, model.structure.mass
+    method = ModalAmplitudeAveraging(variant="physical")
+    values, shapes, iterations = method.mode_shapes(structure, x0)
+    assert structure.n_dof == 84 and iterations < method.max_iterations
+    # the fixed point, checked independently: kbar from the closed-form Jenkins means at the final
+    # amplitudes, K assembled here, scipy's modes; the same frequencies and cluster subspaces
+    with np.errstate(divide="ignore"):  # joints a mode does not stretch: phi = 0, no slip limit
+        k_joint = independent_joint_stiffness(structure, shapes, x0)
+    kd = np.array([joint.stiffness for joint in structure.joints])
+    assert np.min(k_joint / kd) < 0.85  # the joints do slip: a real fixed point, not the stuck one
+    b = structure.connections
+    new_values, new_shapes = reference_modes(structure.stiffness + b.T @ np.diag(k_joint) @ b, mass)
+    np.testing.assert_allclose(np.sqrt(values), np.sqrt(new_values), rtol=1e-9)
+    groups = eigenvalue_clusters(new_values, method.cluster_tolerance)
+    assert any(stop - start > 1 for start, stop in groups)  # the clusters are exercised
+    y0 = shapes.T @ mass @ x0
+    for start, stop in groups:
+        assert subspace_sine(new_shapes[:, start:stop], shapes[:, start:stop], mass) < 1e-8
+        # one mode of a cluster carries the release's component in it
+        assert np.all(np.abs(y0[start + 1:stop]) <= 1e-12 * np.linalg.norm(y0))
+
+    # the lowest 10 of a 10-mode run differ only by the joint stretch the modes above 10 carry: that
+    # share r_j of joint j's squared stretch moves kbar_j by at most r_j kd_j (the per-mode means lie
+    # in [0, kd_j]), hence, to first order, omega_i by at most sum_j r_j kd_j phi_ij^2 / (2 omega_i^2)
+    ten_values, ten_shapes, _ = ModalAmplitudeAveraging(variant="physical", n_modes=10).mode_shapes(structure, x0)
+    phi = b @ shapes
+    stretch = (phi * y0) ** 2
+    share = stretch[:, 10:].sum(axis=1) / stretch.sum(axis=1)
+    bound = (share * kd) @ phi[:, :10] ** 2 / (2.0 * values[:10])
+    difference = np.abs(np.sqrt(ten_values) / np.sqrt(values[:10]) - 1.0)
+    assert np.all(difference <= bound + 1e-12)
+    assert difference.max() > 1e-4  # the truncation does matter here
+    for start, stop in eigenvalue_clusters(values[:10], method.cluster_tolerance):
+        assert subspace_sine(shapes[:, start:stop], ten_shapes[:, start:stop], mass) < 1e-2
+
+
 def test_physical_max_iterations_raises_naming_count_and_change():
     method = ModalAmplitudeAveraging(variant="physical", tolerance=1e-14, max_iterations=1)
     with pytest.raises(ModalIterationError, match=r"1 iteration.*last change") as info:
@@ -372,6 +445,8 @@ def test_estimate_dispatches_multi_dof_amplitude_averaging_to_modal():
         ({"variant": "exact"}, "variant"),
         ({"tolerance": 0.0}, "tolerance"),
         ({"tolerance": -1e-8}, "tolerance"),
+        ({"cluster_tolerance": 0.0}, "cluster_tolerance"),
+        ({"cluster_tolerance": 1.0}, "cluster_tolerance"),
         ({"max_iterations": 0}, "max_iterations"),
         ({"max_iterations": 2.5}, "max_iterations"),
         ({"n_modes": 0}, "n_modes"),

@@ -30,12 +30,18 @@ Two ways to find the modes (``variant``):
     ``K_(n+1) = K_o + sum_j kbar_j b_j b_j^T``, with ``kbar_j`` the joint's
     averaged stiffness (see :func:`joint_stiffness`), iterated to a fixed
     point of frequencies and mode shapes. Mode shapes then depend on the
-    amplitude.
+    amplitude. Modes closer than ``cluster_tolerance`` (relative eigenvalue
+    gap, 3e-3 by default) form one cluster whose basis is aligned with the
+    release (:func:`align_repeated`); without that the fixed point of a
+    structure with many nearly repeated local modes is unstable (see
+    :class:`ModalAmplitudeAveraging`, Notes).
 
 Both start from the modes of ``K_(0) = K_o`` (Appendix, step 2). A pass
 builds ``K_(n)`` from the modes of ``K_(n-1)`` and is converged when no
-frequency changes by more than ``tolerance`` (relative) and no shape by more
-than ``tolerance`` in the mass norm.
+frequency changes by more than ``tolerance`` (relative) and no shape, or
+subspace of a cluster of close frequencies, turns by more than
+``tolerance`` (sine of the angle in the mass inner product, so neither the
+sign of a shape nor the basis inside a cluster counts; :func:`_change`).
 
 Limitations, stated rather than hidden:
 
@@ -46,8 +52,15 @@ Limitations, stated rather than hidden:
   slightly.
 - After the handover each mode decays with its stuck modal parameters in the
   *converged* basis; the stuck structure's own modes are not used.
-- Repeated frequencies make the shapes non-unique and the shape test of the
-  iteration may then fail to settle.
+- Repeated frequencies make the shapes non-unique; the convergence test
+  compares the clusters' subspaces, and the release-aligned basis makes the
+  excited shape unique. With ``n_modes`` below ``n_dof`` a cluster cut by
+  the truncation (mode ``n_modes`` repeated by mode ``n_modes + 1``) has no
+  such subspace and the ``"physical"`` iteration may then fail to settle.
+- ``"appendix"`` with all modes of a large structure: Rayleigh-Ritz
+  re-sorts crossing ``lambda_i + k_q,i``, the modes are compared by index
+  and the iteration may fail to settle (the built-in truss with 280 modes
+  does; with ``n_modes=10`` it converges in 2 passes).
 - An overdamped averaged mode has no slipping extremum;
   :func:`~jointdyn.estimate.averaging.decay_with_handover` then restarts the
   stuck decay at the handover time from the handover amplitude.
@@ -81,7 +94,8 @@ class ModalIterationError(RuntimeError):
     iterations : int
         Passes made.
     change : float
-        Change of frequencies and mode shapes in the last pass (-).
+        Change of frequencies and mode shapes (cluster subspaces) in the
+        last pass (-), as compared with `tolerance`.
     """
 
     def __init__(self, message: str, iterations: int, change: float):
@@ -132,28 +146,49 @@ def eigenmodes(stiffness: np.ndarray, mass: np.ndarray, n_modes: int | None = No
 #: Eigenvalues closer than this (relative) form one repeated-frequency cluster.
 DEGENERACY_TOLERANCE = 1e-6
 
+#: Default of :attr:`ModalAmplitudeAveraging.cluster_tolerance` (physical variant).
+CLUSTER_TOLERANCE = 3e-3
 
-def align_repeated(eigenvalues: np.ndarray, shapes: np.ndarray, mass: np.ndarray, x0: np.ndarray) -> np.ndarray:
-    """Choose the basis of each repeated-frequency cluster by the release.
 
-    Within a cluster of (nearly) equal eigenvalues (relative gap below
-    :data:`DEGENERACY_TOLERANCE`, e.g. the two bending directions of a
-    symmetric truss) any rotation of the shapes is an eigenbasis, and the
-    modal decoupling would depend on that arbitrary choice. The first shape
-    of the cluster is put along the release's component in the cluster,
-    ``Q Q^T M x0`` (so the others are not excited: ``y_i0 = 0``), the rest
-    completed orthonormally (in ``M``) by a QR factorisation; signs fixed as
-    in :func:`eigenmodes`. Clusters the release does not excite are left as
-    they are.
+def clusters(eigenvalues: np.ndarray, tolerance: float = DEGENERACY_TOLERANCE) -> list[tuple[int, int]]:
+    """Index ranges ``(start, stop)`` of (nearly) repeated eigenvalues.
+
+    Walking up the increasing `eigenvalues`, an eigenvalue joins the cluster
+    of the first one of the cluster, ``eigenvalues[start]``, while
+    ``|lambda - lambda_start| <= tolerance |lambda|`` (relative gap, -); so a
+    cluster's spread is below `tolerance` whatever the spacing inside it.
     """
-    shapes = np.array(shapes, dtype=float)
     n = len(eigenvalues)
+    ranges = []
     start = 0
     while start < n:
         stop = start + 1
-        while stop < n and abs(eigenvalues[stop] - eigenvalues[start]) <= DEGENERACY_TOLERANCE * max(
+        while stop < n and abs(eigenvalues[stop] - eigenvalues[start]) <= tolerance * max(
                 abs(eigenvalues[stop]), np.finfo(float).tiny):
             stop += 1
+        ranges.append((start, stop))
+        start = stop
+    return ranges
+
+
+def align_repeated(eigenvalues: np.ndarray, shapes: np.ndarray, mass: np.ndarray, x0: np.ndarray,
+                   tolerance: float = DEGENERACY_TOLERANCE) -> np.ndarray:
+    """Choose the basis of each repeated-frequency cluster by the release.
+
+    Within a cluster of (nearly) equal eigenvalues (:func:`clusters` with
+    relative gap `tolerance`, by default :data:`DEGENERACY_TOLERANCE`, e.g.
+    the two bending directions of a symmetric truss) any rotation of the
+    shapes is an eigenbasis, and the modal decoupling would depend on that
+    arbitrary choice. The first shape of the cluster is put along the
+    release's component in the cluster, ``Q Q^T M x0`` (so the others are
+    not excited: ``y_i0 = 0``), the rest completed orthonormally (in ``M``)
+    by a QR factorisation; signs fixed as in :func:`eigenmodes`. Clusters
+    the release does not excite are left as they are. The result depends on
+    the cluster only through its subspace ``span(Q)`` and on `x0`, except
+    for the unexcited shapes.
+    """
+    shapes = np.array(shapes, dtype=float)
+    for start, stop in clusters(eigenvalues, tolerance):
         if stop - start > 1:
             block = shapes[:, start:stop]
             coefficients = block.T @ mass @ x0
@@ -165,7 +200,6 @@ def align_repeated(eigenvalues: np.ndarray, shapes: np.ndarray, mass: np.ndarray
                 if rotation[:, 0] @ coefficients < 0:
                     rotation[:, 0] *= -1.0
                 shapes[:, start:stop] = block @ rotation
-        start = stop
     return _fix_signs(shapes)
 
 
@@ -294,14 +328,33 @@ def joint_stiffness(structure: Structure, shapes: np.ndarray, initial_displaceme
     return combined
 
 
-def _change(old_values, old_shapes, new_values, new_shapes, mass) -> float:
-    """Largest relative change of a frequency or mass-norm change of a shape."""
+def _change(old_values, old_shapes, new_values, new_shapes, mass, tolerance: float) -> float:
+    """Largest relative change of a frequency or of a cluster's subspace in one pass (-).
+
+    Frequencies are compared in increasing order, so the measure does not
+    depend on how `eigh` orders or signs the shapes. Shapes are compared
+    cluster by cluster (:func:`clusters` of `new_values` with `tolerance`,
+    the same clusters :func:`align_repeated` aligned): the change is the
+    sine of the largest principal angle between ``span(old)`` and
+    ``span(new)`` in the mass inner product, ``|N - O O^T M N|_M`` for
+    mass-orthonormal blocks ``O``, ``N``. For a single mode this is
+    ``|sin theta|`` between the old and the new shape, blind to the sign
+    (the sign-fixed difference ``|u_new - u_old|_M = 2 sin(theta/2)`` agrees
+    to first order, but jumps to 2 when the sign rule of
+    :func:`_fix_signs` flips between passes). Computed from the residual,
+    not as ``sqrt(1 - cos^2)``, so changes down to round-off are resolved.
+    """
     old_omega = np.sqrt(np.maximum(old_values, 0.0))
     new_omega = np.sqrt(np.maximum(new_values, 0.0))
     scale = np.maximum(np.maximum(old_omega, new_omega), np.finfo(float).tiny)
     frequency = np.max(np.abs(new_omega - old_omega) / scale)
-    delta = new_shapes - old_shapes
-    shape = np.sqrt(np.max(np.einsum("ij,ik,kj->j", delta, mass, delta)))
+    mass_new = mass @ new_shapes
+    shape = 0.0
+    for start, stop in clusters(new_values, tolerance):
+        old, new = old_shapes[:, start:stop], new_shapes[:, start:stop]
+        residual = new - old @ (old.T @ mass_new[:, start:stop])
+        gram = residual.T @ mass @ residual
+        shape = max(shape, float(np.sqrt(max(linalg.eigvalsh(gram)[-1], 0.0))))
     return float(max(frequency, shape))
 
 
@@ -465,8 +518,19 @@ class ModalAmplitudeAveraging:
         How the modes are found (see the module docstring).
     tolerance : float
         Convergence: largest relative change of a frequency and largest
-        mass-norm change of a (mass-normalised, sign-fixed) shape in one
-        pass (-), > 0.
+        change of a shape in one pass (-), > 0. A shape's change is the sine
+        of the angle between its old and new subspace in the mass inner
+        product, so it ignores the sign and, within a cluster of close
+        frequencies, the arbitrary basis (see :func:`_change`).
+    cluster_tolerance : float
+        ``"physical"`` variant only: modes whose eigenvalues differ by less
+        than this (relative, -) form one cluster, in ``(0, 1)``. Each
+        cluster's basis is aligned with the release
+        (:func:`align_repeated`), so the cluster acts as one excited mode
+        carrying the release's component in it and the cluster's other modes
+        are not excited. The ``"appendix"`` variant keeps the modes of
+        ``K_o`` and groups only repeated eigenvalues
+        (:data:`DEGENERACY_TOLERANCE`). See Notes.
     max_iterations : int
         Passes allowed, >= 1; more raises :class:`ModalIterationError`.
     frequency : {"averaged", "instantaneous"}
@@ -476,10 +540,48 @@ class ModalAmplitudeAveraging:
         None keeps all.
     n_envelope : int
         Points of the returned envelope, >= 2.
+
+    Notes
+    -----
+    Why ``"physical"`` groups close modes (`cluster_tolerance`, default
+    :data:`CLUSTER_TOLERANCE` = 3e-3) and not only repeated ones
+    (:data:`DEGENERACY_TOLERANCE` = 1e-6). The fixed-point map
+    ``kbar -> kbar(modes of K_o + sum_j kbar_j b_j b_j^T)`` averages each
+    joint per mode, so it depends on the individual shapes, not only on the
+    subspace of a group of close modes. Two modes a relative gap ``g``
+    apart mix by an angle of order ``(change of kbar) / g``: a structure
+    with mirror-image joints (the fitting modes of the built-in truss,
+    about 3 kHz, relative gaps 1e-4 and below, each localised on one
+    joint) turns a joint-stiffness asymmetry ``delta`` into a mixing of
+    order ``delta / g`` and into an asymmetry of ``kbar`` larger than
+    ``delta``. On the built-in truss with all 280 modes the symmetric fixed
+    point exists (residual 6e-12) but the map's Jacobian there has
+    eigenvalues 169 and -146: round-off asymmetry grew a hundredfold per
+    pass (5e-12, 4e-10, 5e-8, 4e-5, 1e-2) and the iteration wandered at a
+    residual of about 0.5 % of ``kd``; neither under-relaxation (which
+    cannot tame a positive eigenvalue above 1) nor Anderson mixing of
+    ``kbar`` (depth 5 to 40) converged, because the map is that steep only
+    within about 1e-6 of the fixed point and discontinuous where a gap
+    crosses the degeneracy threshold. The method does not determine the
+    individual shapes of modes that close anyway: the terms it neglects
+    (each mode's own ``kbar_j^(i)`` against the shared ``kbar_j`` in
+    ``K_(n)``, the off-diagonal friction damping) are larger than their
+    separation. Treating them as one cluster aligned with the release
+    makes the map depend on the cluster's subspace only, which moves with
+    the joint stiffnesses like ``1 / G``, ``G`` the (larger) gap to the
+    next cluster. The built-in truss with all modes converges for
+    `cluster_tolerance` from 7e-4 to 1e-2 (44 passes at 3e-3, the same
+    lowest frequency to 1e-6) and not for 5e-4 or less; the default sits
+    in the middle of that window on a log scale, well below the relative
+    gaps of genuinely distinct modes in the small examples (1.6e-2 and up).
+    A gap that sits at the cluster threshold at the fixed point can still
+    make the iteration fail; a slightly different `cluster_tolerance` then
+    moves the threshold off it.
     """
 
     variant: str = "appendix"
     tolerance: float = 1e-10
+    cluster_tolerance: float = CLUSTER_TOLERANCE
     max_iterations: int = 200
     frequency: str = "averaged"
     n_modes: int | None = None
@@ -490,6 +592,11 @@ class ModalAmplitudeAveraging:
         if self.variant not in VARIANTS:
             raise ValueError(f"`variant` must be one of {VARIANTS}, got {self.variant!r}")
         object.__setattr__(self, "tolerance", _validate.positive("tolerance", self.tolerance))
+        cluster_tolerance = _validate.positive("cluster_tolerance", self.cluster_tolerance)
+        if cluster_tolerance >= 1.0:
+            raise ValueError(f"`cluster_tolerance` must be below 1 (a relative eigenvalue gap), "
+                             f"got {cluster_tolerance}")
+        object.__setattr__(self, "cluster_tolerance", cluster_tolerance)
         for label, value, least in (("max_iterations", self.max_iterations, 1), ("n_envelope", self.n_envelope, 2)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
                 raise ValueError(f"`{label}` must be an integer >= {least}, got {value!r}")
@@ -533,8 +640,9 @@ class ModalAmplitudeAveraging:
         x0 = np.asarray(initial_displacement, dtype=float)
         mass, k_o, b = structure.mass, structure.stiffness, structure.connections
         units = _unit_structures(structure)
+        cluster_tolerance = self.cluster_tolerance if self.variant == "physical" else DEGENERACY_TOLERANCE
         eigenvalues, shapes = eigenmodes(k_o, mass, count)
-        shapes = align_repeated(eigenvalues, shapes, mass, x0)
+        shapes = align_repeated(eigenvalues, shapes, mass, x0, cluster_tolerance)
         change = np.inf
         for iteration in range(1, self.max_iterations + 1):
             if self.variant == "appendix":
@@ -554,8 +662,8 @@ class ModalAmplitudeAveraging:
                 new_eigenvalues, new_shapes = ritz_values, _fix_signs(shapes @ rotation)
             else:
                 new_eigenvalues, new_shapes = eigenmodes(stiffness, mass, count)
-            new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0)
-            change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass)
+            new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0, cluster_tolerance)
+            change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass, cluster_tolerance)
             eigenvalues, shapes = new_eigenvalues, new_shapes
             if change <= self.tolerance:
                 return eigenvalues, shapes, iteration
