@@ -80,7 +80,9 @@ def rk4_at_tolerance(model, t_end, exact, tolerance=RK4_TOLERANCE, max_halvings=
         wall, response = best_time(lambda: simulate(model, t_end, method=RK4(dt=dt)), repeat=1)
         error = extrema_error(exact, response, scale)
         if error <= tolerance:
-            return dt, error, wall
+            break
+    # the time at the chosen step, best of three like the exact run's (this machine's timings vary)
+    wall = min(wall, best_time(lambda: simulate(model, t_end, method=RK4(dt=dt)), repeat=2)[0])
     return dt, error, wall
 
 
@@ -290,9 +292,12 @@ def _chain(n_dof: int, n_joints: int):
 
 
 def _truss(n_bays: int, jointed_bays: int):
+    """A truss with the longerons of its first `jointed_bays` bays jointed, released from the tip load
+    that puts the default truss's root bending moment on it (60 N at 20 bays), so its joints slip."""
     from jointdyn.truss import MemberSelection, TrussSpec, build_truss
 
-    spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, jointed_bays - 1)))
+    spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, jointed_bays - 1)),
+                     tip_load=(60.0 * 20 / n_bays, 0.0))
     return build_truss(spec).model
 
 
