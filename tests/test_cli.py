@@ -227,3 +227,15 @@ def test_simulate_tracks_only_the_listed_dofs(tmp_path, capsys):
     assert list(data["extrema"]) == ["x2"] and len(data["extrema"]["x2"]) > 3
     code, _, err = run(capsys, "simulate", TWO_DOF, "--dofs", "x9")
     assert code == 2 and len(err.strip().splitlines()) == 1 and "--dofs" in err
+
+
+def test_simulate_stuck_modal_reduced_basis(tmp_path, capsys):
+    path = tmp_path / "sim.json"
+    code, _, err = run(capsys, "simulate", EXAMPLES / "truss.toml", "--method", "stuck-modal", "--n-modes", "12",
+                       "--t-end", "0.3", "--dofs", "n80.y", "--json", path)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert list(data["extrema"]) == ["n80.y"] and len(data["extrema"]["n80.y"]) >= 1
+    for args in (["--n-modes", "4"], ["--method", "stuck-modal", "--n-modes", "0"]):
+        code, _, err = run(capsys, "simulate", TWO_DOF, *args)
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "--n-modes" in err

@@ -72,9 +72,15 @@ def cmd_simulate(args) -> int:
     t_end = args.t_end or _default_t_end(model)
     if args.dt and args.method == "exact":
         raise ValueError("`--dt` applies to `--method rk4` or `stuck-modal` only")
+    if args.n_modes is not None and args.method != "stuck-modal":
+        raise ValueError("`--n-modes` applies to `--method stuck-modal` only")
+    if args.n_modes is not None and args.n_modes < 1:
+        raise ValueError(f"`--n-modes` must be at least 1, got {args.n_modes}")
     method = args.method
-    if args.dt:
-        method = RK4(dt=args.dt) if args.method == "rk4" else StuckModal(dt=args.dt)
+    if args.method == "rk4" and args.dt:
+        method = RK4(dt=args.dt)
+    elif args.method == "stuck-modal":
+        method = StuckModal(dt=args.dt or None, n_modes=args.n_modes)
     modes = io.read_modes(args.modes, model) if args.modes else None
     times = np.linspace(0.0, t_end, 2001) if args.plot else None
     names = model.structure.dof_names
@@ -336,6 +342,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=["exact", "rk4", "stuck-modal"], default="exact")
     p.add_argument("--t-end", type=_positive, help="end time (default: 30 stuck periods)")
     p.add_argument("--dt", type=_positive, help="time step of rk4 or stuck-modal")
+    p.add_argument("--n-modes", type=int, metavar="N", help="stuck-modal: a reduced basis of the lowest N stuck modes "
+                   "plus the static joint responses (default: all modes; on a few hundred DOF and more, a reduced "
+                   "basis is much faster)")
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
     p.add_argument("--dofs", metavar="NAMES", help="comma-separated DOF names whose extrema are located and plotted "
                    "(default: all; on a large model the extrema search of every DOF costs more than the integration)")
