@@ -52,3 +52,13 @@ def test_agreement_rows_compare_the_two_references(monkeypatch):
     error = float(modal.accuracy.split("mode 1 err ")[1].split(";")[0])
     assert error < 1e-5  # the two methods are independent: their first-mode extrema agree
     assert "DOFs paired" in modal.accuracy and "x faster than exact" in modal.ratio
+
+
+def test_interleaved_best_takes_turns_and_reports_time_per_call():
+    import time
+
+    order = []
+    runs = {"a": (lambda: order.append("a"), 2), "b": (lambda: (order.append("b"), time.sleep(0.002)), 3)}
+    best = benchmark.interleaved_best(runs, rounds=2)
+    assert order == ["a", "a", "b", "b", "b"] * 2
+    assert best["b"] >= 0.002 and 0 < best["a"] < best["b"]

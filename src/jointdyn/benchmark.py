@@ -1,7 +1,8 @@
 """``jointdyn bench``: wall time and accuracy of every method, with ratios measured in the same run.
 
 Every time is the best of several repetitions (``time.perf_counter``) in
-this process, so ratios compare like with like. Accuracy is measured
+this process, the methods of a case taking turns (:func:`interleaved_best`),
+so ratios compare like with like. Accuracy is measured
 against the exact event-driven integrator:
 
 - RK4 is run at the largest step ``dt = T / 2^k`` (``T`` the stuck period)
@@ -71,42 +72,60 @@ def stuck_period(model) -> float:
     return float(2 * np.pi / omega)
 
 
+def interleaved_best(runs: dict, rounds: int = 3) -> dict:
+    """Best wall time per call of each ``name: (callable, calls per round)``.
+
+    The runs take turns, round after round, so that a change of the
+    machine's speed during the benchmark (other jobs, clock scaling) hits
+    every method alike and the ratios stay fair.
+    """
+    best = {name: np.inf for name in runs}
+    for _ in range(rounds):
+        for name, (run, calls) in runs.items():
+            start = time.perf_counter()
+            for _ in range(calls):
+                run()
+            best[name] = min(best[name], (time.perf_counter() - start) / calls)
+    return best
+
+
 def rk4_at_tolerance(model, t_end, exact, tolerance=RK4_TOLERANCE, max_halvings=14):
-    """Largest ``dt = T/2^k`` (T the shortest stuck period, k >= 4) meeting `tolerance`; returns (dt, error, time)."""
+    """Largest ``dt = T/2^k`` (T the shortest stuck period, k >= 4) meeting `tolerance`; returns (dt, error)."""
     scale = float(np.max(np.abs(model.initial_displacement)))
     period = stuck_period(model)
     for k in range(4, 4 + max_halvings):
         dt = period / 2**k
-        wall, response = best_time(lambda: simulate(model, t_end, method=RK4(dt=dt)), repeat=1)
-        error = extrema_error(exact, response, scale)
+        error = extrema_error(exact, simulate(model, t_end, method=RK4(dt=dt)), scale)
         if error <= tolerance:
             break
-    # the time at the chosen step, best of three like the exact run's (this machine's timings vary)
-    wall = min(wall, best_time(lambda: simulate(model, t_end, method=RK4(dt=dt)), repeat=2)[0])
-    return dt, error, wall
+    return dt, error
 
 
 def single_dof_rows(t_end: float = 100.0, progress=None) -> list[Row]:
-    """The Fig. 2 cases: exact vs RK4 at 1e-6, and AA / Half-Cycle vs exact."""
+    """The Fig. 2 cases: exact vs RK4 at 1e-6, and AA / Half-Cycle vs exact (timings interleaved)."""
     rows = []
     for eps in examples.FIGURE_2_EPS:
         model = examples.single_dof(eps)
         case = f"SDF eps={eps:g}"
-        t_exact, exact = best_time(lambda: simulate(model, t_end), repeat=5)
+        exact = simulate(model, t_end)
+        dt, error = rk4_at_tolerance(model, t_end, exact)
+        estimators = (HalfCycle(), AmplitudeAveraging())
+        runs = {"exact": (lambda: simulate(model, t_end), 1),
+                "rk4": (lambda: simulate(model, t_end, method=RK4(dt=dt)), 1)}
+        for method in estimators:
+            runs[method.name] = (lambda method=method: method.estimate(model, t_end), 100)
+        times = interleaved_best(runs)
+        t_exact = times["exact"]
         rows.append(Row(case, "exact", t_exact, f"energy residual {exact.energy.relative_residual:.1e}"))
-        dt, error, t_rk4 = rk4_at_tolerance(model, t_end, exact)
-        ratio = t_rk4 / t_exact
-        rows.append(Row(case, f"rk4 dt={dt:.3g}", t_rk4, f"extrema err {error:.1e} x0", f"exact {ratio:.0f}x faster",
-                        ">= 20x", "yes" if ratio >= 20 else "no"))
-        comparison = compare(model, t_end, methods=("exact",))
-        for method in (HalfCycle(), AmplitudeAveraging()):
-            t_est, _ = best_time(lambda: method.estimate(model, t_end), repeat=200)
+        ratio = times["rk4"] / t_exact
+        rows.append(Row(case, f"rk4 dt={dt:.3g}", times["rk4"], f"extrema err {error:.1e} x0",
+                        f"exact {ratio:.0f}x faster", ">= 20x", "yes" if ratio >= 20 else "no"))
+        for method in estimators:
             accuracy = compare(model, t_end, methods=(method,)).rows[-1]
-            ratio = t_exact / t_est
-            rows.append(Row(case, method.name, t_est, f"swing amp err {accuracy.amplitude_error:.1e} x0",
+            ratio = t_exact / times[method.name]
+            rows.append(Row(case, method.name, times[method.name], f"swing amp err {accuracy.amplitude_error:.1e} x0",
                             f"{ratio:.0f}x faster than exact", ">= 1000x", "yes" if ratio >= 1000 else "no"))
         rows.append(vectorised_aa_row(t_exact, case))
-        del comparison
         if progress:
             progress()
     return rows
@@ -136,18 +155,22 @@ def two_dof_rows(t_end: float = 150.0, progress=None) -> list[Row]:
 
     model = examples.two_dof(0.1, (0.0, 4.0))
     case = "2-DOF Fig. 6"
-    t_exact, exact = best_time(lambda: simulate(model, t_end), repeat=3)
-    rows = [Row(case, "exact", t_exact, f"energy residual {exact.energy.relative_residual:.1e}")]
-    dt, error, t_rk4 = rk4_at_tolerance(model, t_end, exact)
-    rows.append(Row(case, f"rk4 dt={dt:.3g}", t_rk4, f"extrema err {error:.1e} x0",
-                    f"exact {t_rk4 / t_exact:.0f}x faster"))
-    for variant in ("appendix", "physical"):
-        method = ModalAmplitudeAveraging(variant=variant)
-        t_est, _ = best_time(lambda: method.estimate(model, t_end), repeat=20)
+    exact = simulate(model, t_end)
+    dt, error = rk4_at_tolerance(model, t_end, exact)
+    variants = {variant: ModalAmplitudeAveraging(variant=variant) for variant in ("appendix", "physical")}
+    runs = {"exact": (lambda: simulate(model, t_end), 1), "rk4": (lambda: simulate(model, t_end, method=RK4(dt=dt)), 1)}
+    for variant, method in variants.items():
+        runs[variant] = (lambda method=method: method.estimate(model, t_end), 20)
+    times = interleaved_best(runs)
+    t_exact = times["exact"]
+    rows = [Row(case, "exact", t_exact, f"energy residual {exact.energy.relative_residual:.1e}"),
+            Row(case, f"rk4 dt={dt:.3g}", times["rk4"], f"extrema err {error:.1e} x0",
+                f"exact {times['rk4'] / t_exact:.0f}x faster")]
+    for variant, method in variants.items():
         comparison = compare(model, t_end, methods=(method,))
         worst = max(row.envelope_error for row in comparison.rows if row.method.startswith("modal"))
-        rows.append(Row(case, f"modal AA ({variant})", t_est, f"modal envelope err {worst:.1e} ||y0||",
-                        f"{t_exact / t_est:.0f}x faster than exact"))
+        rows.append(Row(case, f"modal AA ({variant})", times[variant], f"modal envelope err {worst:.1e} ||y0||",
+                        f"{t_exact / times[variant]:.0f}x faster than exact"))
     if progress:
         progress()
     return rows
