@@ -174,6 +174,10 @@ def test_bad_input():
         AmplitudeAveraging(frequency="wrong")
     with pytest.raises(TypeError, match="model"):
         estimate("model.toml", 1.0)
+    free = Model(Structure.single_dof(1.0, 0.0, 0.02), [1.0])  # no stiffness, no joint: nothing oscillates
+    for method in ("half-cycle", "amplitude-averaging"):
+        with pytest.raises(ValueError, match="positive stiffness with the joints stuck"):
+            estimate(free, 10.0, method=method)
 
 
 def test_modal_half_cycle_of_uncoupled_dofs_is_the_single_dof_half_cycle():
@@ -201,11 +205,14 @@ def test_half_cycle_stuck_steps_in_closed_form_equal_the_step_by_step_loop(eps):
     np.testing.assert_allclose(fast.envelope, slow.envelope, rtol=1e-13)
 
 
-def test_half_cycle_max_extrema_is_enforced_in_the_stuck_phase_too():
+@pytest.mark.parametrize("t_end", [15.0, 100.0])  # the last extremum still slips / is in the stuck phase
+def test_half_cycle_max_extrema_is_a_sharp_limit(t_end):
     model = examples.single_dof(0.5, b0=5.0)
-    with pytest.raises(RuntimeError, match="more than 10 extrema"):
-        HalfCycle(max_extrema=10).estimate(model, 100.0)
-    assert len(HalfCycle(max_extrema=31).estimate(model, 100.0).extrema[0]) == 30
+    n = len(HalfCycle().estimate(model, t_end).extrema[0])
+    assert n >= 1
+    assert len(HalfCycle(max_extrema=n).estimate(model, t_end).extrema[0]) == n
+    with pytest.raises(RuntimeError, match=f"more than {n - 1} extrema"):
+        HalfCycle(max_extrema=n - 1).estimate(model, t_end)
 
 
 def test_aa_envelope_is_the_piecewise_decay_on_the_grid_plus_the_handover_time():

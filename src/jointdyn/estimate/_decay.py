@@ -20,10 +20,10 @@ def linear_extrema(t_start: float, value: float, sigma: float, omega_d: float, t
     times, values : ndarray
         Extrema strictly after `t_start`, at most `t_stop`.
     """
-    if omega_d <= 0.0 or t_stop <= t_start:
+    count = extrema_count(t_start, t_stop, omega_d)
+    if count == 0:
         return np.empty(0), np.empty(0)
     half_period = math.pi / omega_d
-    count = math.floor((t_stop - t_start) / half_period * (1 + 1e-15))
     k = np.arange(1, count + 1)
     times = t_start + k * half_period
     values = value * np.exp(-sigma * k * half_period)
@@ -32,6 +32,13 @@ def linear_extrema(t_start: float, value: float, sigma: float, omega_d: float, t
         keep = np.abs(values) > 0.0
         return times[keep], values[keep]
     return times, values
+
+
+def extrema_count(t_start: float, t_stop: float, omega_d: float) -> int:
+    """Number of extrema of :func:`linear_extrema` in ``(t_start, t_stop]`` (-)."""
+    if omega_d <= 0.0 or t_stop <= t_start:
+        return 0
+    return math.floor((t_stop - t_start) * omega_d / math.pi * (1 + 1e-15))
 
 
 def damped_frequency(omega_n: float, zeta: float) -> float:

@@ -55,12 +55,12 @@ def _half_cycle_extrema(structure, x0: float, t_end: float, max_extrema: int):
     t = 0.0
     times, values = [], []
     while abs(value) > stuck_limit:
-        if len(times) >= max_extrema:
-            raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
         props = sdf.instantaneous_properties(abs(value))
         half_period = math.pi / props["omega_d"] if props["omega_d"] > 0.0 else math.inf  # inf: overdamped
         if t + half_period > t_end:
             return np.array(times), np.array(values)
+        if len(times) >= max_extrema:
+            raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
         zeta = props["zeta"]
         t = t + half_period
         value = -value * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta**2))
@@ -69,7 +69,7 @@ def _half_cycle_extrema(structure, x0: float, t_end: float, max_extrema: int):
     if value == 0.0:  # released at rest at the equilibrium (or decayed below the smallest float)
         return np.array(times), np.array(values)
     stuck = sdf.instantaneous_properties(0.0)
-    if stuck["omega_d"] * (t_end - t) / math.pi >= max_extrema - len(times):
+    if len(times) + _decay.extrema_count(t, t_end, stuck["omega_d"]) > max_extrema:
         raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
     sigma = stuck["zeta"] * stuck["omega_n"]
     more_times, more_values = _decay.linear_extrema(t, value, sigma, stuck["omega_d"], t_end)
