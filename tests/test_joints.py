@@ -370,3 +370,14 @@ def test_scalar_and_array_describing_function_paths_agree():
         assert c1 == pytest.approx(c, rel=1e-13, abs=1e-300) and s1 == pytest.approx(s, rel=1e-12, abs=1e-15)
     with pytest.raises(ValueError, match="amplitude"):
         joint.fourier_coefficients(-1.0)
+
+
+def test_scalar_integrals_of_the_star_coefficients_match_the_averaged_closed_forms():
+    """``G(u) = 1 + (u - 1) kbar_e*(u)`` and ``H(u) = (u - 1) cbar_e*(u)`` (definitions of Eqs. 24, 27)."""
+    from jointdyn.joints import jenkins
+
+    for u in (0.3, 1.0, 1.0 + 1e-9, 1.5, 3.16, 10.0, 1e4):
+        expected_g = u if u <= 1.0 else 1.0 + (u - 1.0) * float(jenkins.average_stiffness_star(u))
+        expected_h = 0.0 if u <= 1.0 else (u - 1.0) * float(jenkins.average_damping_star(u))
+        assert jenkins._integral_stiffness_star(u) == pytest.approx(expected_g, rel=1e-12, abs=1e-15)
+        assert jenkins._integral_damping_star(u) == pytest.approx(expected_h, rel=1e-12, abs=1e-15)

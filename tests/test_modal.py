@@ -447,6 +447,7 @@ def test_estimate_dispatches_multi_dof_amplitude_averaging_to_modal():
         ({"tolerance": -1e-8}, "tolerance"),
         ({"cluster_tolerance": 0.0}, "cluster_tolerance"),
         ({"cluster_tolerance": 1.0}, "cluster_tolerance"),
+        ({"variant": "appendix", "cluster_tolerance": 1e-2}, "cluster_tolerance"),
         ({"max_iterations": 0}, "max_iterations"),
         ({"max_iterations": 2.5}, "max_iterations"),
         ({"n_modes": 0}, "n_modes"),

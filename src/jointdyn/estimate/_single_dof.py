@@ -51,9 +51,16 @@ class SingleDof(NamedTuple):
 
     @classmethod
     def of(cls, structure: Structure) -> "SingleDof":
+        """Read a single-DOF `structure`; ValueError unless it has one DOF and a positive stuck stiffness."""
+        require_single_dof(structure, "single-DOF estimate")
         factors = map(abs, structure.connections[:, 0].tolist())
-        return cls(structure.mass.item(), structure.stiffness.item(), structure.damping.item(),
-                   tuple(zip(structure.joints, factors)))
+        out = cls(structure.mass.item(), structure.stiffness.item(), structure.damping.item(),
+                  tuple(zip(structure.joints, factors)))
+        stuck = out.stiffness + sum(beta**2 * joint.stuck_stiffness for joint, beta in out.joints)
+        if not stuck > 0.0:
+            raise ValueError(f"a single-DOF estimate needs a positive stiffness with the joints stuck "
+                             f"(structure stiffness plus joint stiffnesses), got {stuck}")
+        return out
 
     def linear_limit(self) -> float:
         """Displacement amplitude below which every joint is linear (length)."""

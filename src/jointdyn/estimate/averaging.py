@@ -19,7 +19,6 @@ Eq. 27 as corrected in NOTES.md).
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from dataclasses import dataclass
@@ -100,7 +99,9 @@ def _linearize(sdf: _single_dof.SingleDof, amplitude: float, lower: float | None
             def integrand(b):
                 return sdf.instantaneous_properties(b)["damping"] - c_linear
 
-            points = [p for p in (joint.linear_limit for joint, _ in sdf.joints) if lower < p < amplitude]
+            # kinks of the integrand: each joint's slip onset, as a displacement amplitude
+            onsets = (joint.linear_limit / beta for joint, beta in sdf.joints if beta > 0.0)
+            points = [p for p in onsets if lower < p < amplitude]
             friction_damping = integrate.quad(integrand, lower, amplitude, points=points or None, limit=200)[0] / (amplitude - lower)
     stiffness = k_linear + k_joint
     damping = c_linear + friction_damping
@@ -203,10 +204,10 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
         times = np.concatenate((times, more_t))
         values = np.concatenate((values, more_v))
     # the uniform grid with t_switch in its place; the averaged decay holds up to and including it
-    grid = _uniform_grid(float(t_end), n_envelope)
+    grid = np.linspace(0.0, float(t_end), n_envelope)
     i = int(grid.searchsorted(t_switch))
     if i < len(grid) and grid[i] == t_switch:
-        envelope_time = grid.copy()
+        envelope_time = grid
     else:
         envelope_time = np.concatenate((grid[:i], [t_switch], grid[i:]))
     envelope = np.concatenate((
@@ -216,9 +217,3 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
     return times, values, envelope_time, envelope
 
 
-@functools.lru_cache(maxsize=16)
-def _uniform_grid(t_end: float, n_points: int) -> np.ndarray:
-    """``linspace(0, t_end, n_points)``, read-only; kept because estimates repeat the same grid."""
-    grid = np.linspace(0.0, t_end, n_points)
-    grid.setflags(write=False)
-    return grid

@@ -596,6 +596,9 @@ class ModalAmplitudeAveraging:
         if cluster_tolerance >= 1.0:
             raise ValueError(f"`cluster_tolerance` must be below 1 (a relative eigenvalue gap), "
                              f"got {cluster_tolerance}")
+        if self.variant == "appendix" and cluster_tolerance != CLUSTER_TOLERANCE:
+            raise ValueError("`cluster_tolerance` applies to the 'physical' variant only (the appendix "
+                             "variant groups repeated eigenvalues only)")
         object.__setattr__(self, "cluster_tolerance", cluster_tolerance)
         for label, value, least in (("max_iterations", self.max_iterations, 1), ("n_envelope", self.n_envelope, 2)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
