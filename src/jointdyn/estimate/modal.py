@@ -239,12 +239,9 @@ def modal_structure(structure: Structure, shape: np.ndarray, name: str = "") -> 
     )
 
 
-def _unit_structures(structure: Structure) -> list[Structure]:
-    """One single-DOF structure per joint with connection factor 1 (stretch = coordinate)."""
-    return [
-        Structure(mass=[[1.0]], stiffness=[[0.0]], damping=[[0.0]], joints=(joint,), connections=[[1.0]])
-        for joint in structure.joints
-    ]
+def _unit_structures(structure: Structure) -> list[_single_dof.SingleDof]:
+    """One unit single-DOF system per joint with connection factor 1 (stretch = coordinate)."""
+    return [_single_dof.SingleDof(1.0, 0.0, 0.0, ((joint, 1.0),)) for joint in structure.joints]
 
 
 def _modal_joint_stiffness(structure: Structure, phi: np.ndarray, y0: np.ndarray, units=None) -> np.ndarray:
@@ -273,9 +270,9 @@ def _modal_joint_stiffness(structure: Structure, phi: np.ndarray, y0: np.ndarray
         amplitude = abs(float(y0[i]))
         for j, f in zip(active, factors):
             if amplitude <= lower:
-                table[j, i] = _single_dof.joint_terms(units[j], f * amplitude)[0]
+                table[j, i] = units[j].joint_terms(f * amplitude)[0]
             else:
-                table[j, i] = _single_dof.mean_joint_terms(units[j], f * lower, f * amplitude)[0]
+                table[j, i] = units[j].mean_joint_terms(f * lower, f * amplitude)[0]
     return table
 
 
