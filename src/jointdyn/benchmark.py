@@ -72,6 +72,15 @@ def stuck_period(model) -> float:
     return float(2 * np.pi / omega)
 
 
+def first_mode(model) -> tuple[float, np.ndarray]:
+    """Period (time) and mass-normalised shape, shape (n_dof, 1), of the lowest all-stuck mode."""
+    from jointdyn.estimate.modal import eigenmodes
+
+    structure = model.structure
+    values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+    return float(2 * np.pi / np.sqrt(values[0])), shapes
+
+
 def interleaved_best(runs: dict, rounds: int = 3) -> dict:
     """Best wall time per call of each ``name: (callable, calls per round)``.
 
@@ -205,14 +214,13 @@ def format_table(rows: list[Row]) -> str:
 
 def truss_rows(progress=None) -> list[Row]:
     """The default truss: modal AA of the lowest 10 modes, reference integration of 20 first-mode periods."""
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging, eigenmodes
+    from jointdyn.estimate.modal import ModalAmplitudeAveraging
     from jointdyn.simulate import StuckModal
 
     model = examples.truss()
     structure = model.structure
     case = f"truss {structure.n_dof} DOF/{structure.n_joints} J"
-    values, _ = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
-    period = float(2 * np.pi / np.sqrt(values[0]))
+    period, shapes = first_mode(model)
     t_end = 20 * period
     rows = []
     for variant in ("appendix", "physical"):
@@ -222,7 +230,6 @@ def truss_rows(progress=None) -> list[Row]:
                         "", "< 2 s", "yes" if wall < 2.0 else "no"))
     if progress:
         progress()
-    _, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
     wall, response = best_time(lambda: simulate(model, t_end, method=StuckModal(), modes=shapes), repeat=1)
     dt = response.diagnostics["dt"]
     rows.append(Row(case, "stuck-modal, 20 periods", wall,
@@ -254,19 +261,12 @@ def _paired_accuracy(reference, other, model) -> str:
     return f"mode 1 err {mode_error}; DOFs paired {len(paired)}/{len(reference.extrema)}, err {dof_error / scale:.1e} x0"
 
 
-def _small_truss(n_bays: int, tip_load: float):
-    from jointdyn.truss import MemberSelection, TrussSpec, build_truss
-
-    spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, n_bays - 1)), tip_load=(tip_load, 0.0))
-    return build_truss(spec).model
-
-
 #: (label, model builder, periods) of the stuck-modal against exact comparison
 AGREEMENT_CASES = (
     ("chain 30 DOF/5 J", lambda: _chain(30, 5), 5.0),
     ("chain 100 DOF/20 J", lambda: _chain(100, 20), 2.0),
-    ("truss 4 bays", lambda: _small_truss(4, 300.0), 5.0),
-    ("truss 6 bays", lambda: _small_truss(6, 200.0), 5.0),
+    ("truss 4 bays", lambda: _truss(4, 4, tip_load=300.0), 5.0),
+    ("truss 6 bays", lambda: _truss(6, 6, tip_load=200.0), 5.0),
 )
 
 
@@ -277,15 +277,14 @@ def agreement_rows(progress=None) -> list[Row]:
     fraction of DOFs whose extrema pair up and their worst error over
     ``max |x0|``, stick/slip event counts, energy residuals.
     """
-    from jointdyn.estimate.modal import eigenmodes
     from jointdyn.simulate import StuckModal
 
     rows = []
     for label, build, periods in AGREEMENT_CASES:
         model = build()
         structure = model.structure
-        values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
-        t_end = periods * float(2 * np.pi / np.sqrt(values[0]))
+        period, shapes = first_mode(model)
+        t_end = periods * period
         case = f"{label}, {periods:g} T1"
         t_exact, exact = best_time(lambda: simulate(model, t_end, modes=shapes), repeat=1)
         t_modal, other = best_time(lambda: simulate(model, t_end, method=StuckModal(), modes=shapes), repeat=1)
@@ -304,23 +303,22 @@ def _chain(n_dof: int, n_joints: int):
     spring by 2 x_crit of the default joint (every joint is at its slip force at release), with
     mass-proportional damping of 1% in the first stuck mode (a fixed damping coefficient would
     make the first mode of a long chain overdamped)."""
-    from jointdyn.estimate.modal import eigenmodes
-
     joints_at = tuple(sorted({int(i) for i in np.linspace(0, n_dof - 1, n_joints).round().astype(int)}))
     ramp = 2.0 * 0.2 / 0.5 * np.arange(1, n_dof + 1)
-    model = examples.chain(n_dof=n_dof, joints_at=joints_at, initial_displacement=ramp)
-    values, _ = eigenmodes(model.structure.stuck_stiffness(), model.structure.mass, 1)
-    damping = 2.0 * 0.01 * float(np.sqrt(values[0]))
+    period, _ = first_mode(examples.chain(n_dof=n_dof, joints_at=joints_at, initial_displacement=ramp))
+    damping = 2.0 * 0.01 * (2 * np.pi / period)
     return examples.chain(n_dof=n_dof, joints_at=joints_at, damping=damping, initial_displacement=ramp)
 
 
-def _truss(n_bays: int, jointed_bays: int):
-    """A truss with the longerons of its first `jointed_bays` bays jointed, released from the tip load
-    that puts the default truss's root bending moment on it (60 N at 20 bays), so its joints slip."""
+def _truss(n_bays: int, jointed_bays: int, tip_load: float | None = None):
+    """A truss with the longerons of its first `jointed_bays` bays jointed, released from a transverse
+    tip load (N); by default the one that puts the default truss's root bending moment on it (60 N
+    at 20 bays), so its joints slip."""
     from jointdyn.truss import MemberSelection, TrussSpec, build_truss
 
+    load = 60.0 * 20 / n_bays if tip_load is None else tip_load
     spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, jointed_bays - 1)),
-                     tip_load=(60.0 * 20 / n_bays, 0.0))
+                     tip_load=(load, 0.0))
     return build_truss(spec).model
 
 
@@ -339,7 +337,6 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     Returns the rows and the raw data
     ``{family: [(n_dof, n_joints, s_per_period, peak_bytes, n_events), ...]}``.
     """
-    from jointdyn.estimate.modal import eigenmodes
     from jointdyn.simulate import StuckModal
 
     data = {"chain": [], "truss": []}
@@ -347,8 +344,7 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
         for a, b in sizes:
             model = build(a, b)
             structure = model.structure
-            values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
-            period = float(2 * np.pi / np.sqrt(values[0]))
+            period, shapes = first_mode(model)
             method = StuckModal() if structure.n_dof <= 300 else StuckModal(n_modes=40)
 
             def run(t_end):
