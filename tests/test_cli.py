@@ -146,7 +146,7 @@ def test_measured_joint_refused_by_time_integration(tmp_path, capsys):
                      "[[joint]]\nname='J1'\ntype='measured'\nloops='loops.csv'\nbetween=['x1','ground']\n"
                      "[initial]\ndisplacement={x1=5.0}\n")
     code, _, err = run(capsys, "simulate", model)
-    assert code == 2 and "Jenkins" in err
+    assert code == 2 and "force law" in err and "J1" in err
     code, _, err = run(capsys, "estimate", model, "--method", "amplitude-averaging", "--t-end", "30")
     assert code == 0, err
 
@@ -184,16 +184,18 @@ def test_simulate_with_modes_reports_modal_extrema(tmp_path, capsys):
     code, _, err = run(capsys, "simulate", TWO_DOF, "--modes", modes, "--t-end", "50", "--json", path)
     assert code == 0, err
     modal = json.loads(path.read_text())["modal_extrema"]
-    assert set(modal) == {"0", "1"} and len(modal["1"]) > len(modal["0"]) > 5
+    assert set(modal) == {"mode 1", "mode 2"} and len(modal["mode 2"]) > len(modal["mode 1"]) > 5
+    # the same labels as the estimate's extrema
+    assert set(modal) == set(json.loads(modes.read_text())["extrema"])
 
 
 def test_optimize_multi_dof_mode(tmp_path, capsys):
     path = tmp_path / "opt.json"
-    code, out, err = run(capsys, "optimize", TWO_DOF, "--mode", "1", "--joints", "J1", "--criterion",
-                         "average-damping", "--json", path)
+    code, out, err = run(capsys, "optimize", TWO_DOF, "--mode", "2", "--joints", "J1", "--criterion",
+                         "friction-damping-ratio", "--json", path)
     assert code == 0, err
     data = json.loads(path.read_text())
-    assert data["mode"] == 1 and data["joints"] == ["J1"]
+    assert data["mode"] == 2 and data["joints"] == ["J1"]
     assert data["modes"][1]["friction_zeta_after"] >= data["modes"][1]["friction_zeta_before"]
     assert "mode 1" in out and "mode 2" in out
 
@@ -201,7 +203,8 @@ def test_optimize_multi_dof_mode(tmp_path, capsys):
 def test_compare_multi_dof(capsys):
     code, out, err = run(capsys, "compare", TWO_DOF, "--t-end", "40")
     assert code == 0, err
-    assert "modal-amplitude-averaging (appendix)" in out and "modal-amplitude-averaging (physical)" in out
+    assert "amplitude-averaging (appendix)" in out and "amplitude-averaging (physical)" in out
+    assert "half-cycle (physical)" in out
 
 
 def test_bad_modes_file(tmp_path, capsys):

@@ -9,6 +9,7 @@ from scipy import integrate
 from jointdyn import examples
 from jointdyn.estimate import AmplitudeAveraging, HalfCycle, estimate, instantaneous_properties, linearize
 from jointdyn.joints import jenkins
+from jointdyn.joints.base import Joint
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
@@ -25,7 +26,7 @@ def linear_extrema(k, c, m, x0, t_end):
 
 
 @dataclasses.dataclass(frozen=True)
-class OpaqueJoint:
+class OpaqueJoint(Joint):
     """A joint known only by its Fourier coefficients (forces the quadrature path)."""
 
     inner: JenkinsJoint

@@ -298,7 +298,7 @@ def test_steady_loop_shape(joint):
     assert displacement.shape == force.shape == (10,)
     assert displacement[0] == displacement[-1] == 3.0 and force[0] == force[-1] == SLIP_FORCE
     assert np.min(force) == -SLIP_FORCE  # the turning point was passed through
-    with pytest.raises(TypeError, match="force law"):
+    with pytest.raises(TypeError, match="must be a Joint"):
         describing.steady_loop(object(), 1.0, 11)
 
 

@@ -1,4 +1,4 @@
-"""Modal Amplitude Averaging (estimate/modal.py).
+"""Modal Amplitude Averaging (estimate/modal.py, estimate/amplitude_averaging.py).
 
 References are independent of the code under test: scipy eigenproblems of
 matrices assembled here, the paper's nondimensional ``kbar_e*`` and the
@@ -9,15 +9,16 @@ import numpy as np
 import pytest
 from scipy import integrate, linalg
 
-from jointdyn.estimate import METHODS, estimate
-from jointdyn.estimate.averaging import AmplitudeAveraging, linearize
-from jointdyn.estimate.modal import (
-    LinearizedMode,
-    ModalAmplitudeAveraging,
+from jointdyn.estimate import (
+    METHODS,
+    AmplitudeAveraging,
     ModalIterationError,
+    estimate,
+    linearize,
     modal_response,
     reconstruct,
 )
+from jointdyn.results import LinearizedMode
 from jointdyn.joints import jenkins
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
@@ -110,10 +111,21 @@ SDF_CASES = {
 }
 
 
+def with_idle_oscillator(structure):
+    """`structure` and, uncoupled from it, a jointless oscillator of another frequency: two DOFs."""
+    mass = np.diag([structure.mass[0, 0], 0.7])
+    stiffness = np.diag([structure.stiffness[0, 0], 9.1])
+    damping = np.diag([structure.damping[0, 0], 0.05])
+    connections = np.column_stack([structure.connections[:, 0], np.zeros(structure.n_joints)])
+    return Structure(mass=mass, stiffness=stiffness, damping=damping, joints=structure.joints, connections=connections)
+
+
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("case", sorted(SDF_CASES))
 @pytest.mark.parametrize("frequency", ["averaged", "instantaneous"])
-def test_single_dof_equals_single_dof_amplitude_averaging(variant, case, frequency):
+def test_single_dof_is_the_one_mode_case(variant, case, frequency):
+    # the mode of a single-DOF structure is the single-DOF AA system, and a multi-DOF structure whose first
+    # DOF is that system, uncoupled from the rest, predicts that DOF's mode exactly as the single-DOF estimate
     structure, x0 = SDF_CASES[case]
     mass = structure.mass[0, 0]
     t_end = 60.0
@@ -121,17 +133,23 @@ def test_single_dof_equals_single_dof_amplitude_averaging(variant, case, frequen
     rtol = 1e-12 if frequency == "averaged" else 1e-7
     reference = linearize(structure, abs(x0), frequency=frequency)
     reference_estimate = AmplitudeAveraging(frequency=frequency).estimate(Model(structure, [x0]), t_end)
-    result = ModalAmplitudeAveraging(variant=variant, frequency=frequency).estimate(Model(structure, [x0]), t_end)
-    (mode,) = result.modes
-    assert mode.omega == pytest.approx(reference.omega, rel=1e-13)
-    assert mode.zeta == pytest.approx(reference.zeta, rel=rtol)
-    # unit modal mass: modal stiffness = physical / m
-    assert mode.friction_stiffness * mass == pytest.approx(reference.friction_stiffness, rel=1e-13)
-    assert mode.b0_star == pytest.approx(reference.b0_star, rel=1e-13)
+    assert reference_estimate.modes is None and reference_estimate.labels == structure.dof_names
+    method = AmplitudeAveraging(variant=variant, frequency=frequency)
+    (single,) = method.modes(structure, [x0])
+    result = method.estimate(Model(with_idle_oscillator(structure), [x0, 0.0]), t_end)
+    row = [i for i, m in enumerate(result.modes) if abs(m.shape[0]) > 0.5][0]
+    mode = result.modes[row]
+    for candidate in (single, mode):
+        assert candidate.omega == pytest.approx(reference.omega, rel=1e-13)
+        assert candidate.zeta == pytest.approx(reference.zeta, rel=rtol)
+        # unit modal mass: modal stiffness = physical / m
+        assert candidate.friction_stiffness * mass == pytest.approx(reference.friction_stiffness, rel=1e-13)
+        assert candidate.b0_star == pytest.approx(reference.b0_star, rel=1e-13)
+        assert candidate.shape[0] == pytest.approx(1.0 / np.sqrt(mass), rel=1e-14)
+        assert candidate.modal_initial_displacement == pytest.approx(np.sqrt(mass) * x0, rel=1e-14)
+    assert mode.shape[1] == 0.0
     u = mode.shape[0]
-    assert u == pytest.approx(1.0 / np.sqrt(mass), rel=1e-14)
-    assert mode.modal_initial_displacement == pytest.approx(np.sqrt(mass) * x0, rel=1e-14)
-    (extrema,) = result.extrema
+    extrema = result.extrema[row]
     (expected,) = reference_estimate.extrema
     assert len(extrema) == len(expected) > 10
     np.testing.assert_allclose(extrema.times, expected.times, rtol=rtol)
@@ -156,7 +174,7 @@ def test_appendix_paper_case_shapes_and_shift():
     structure = paper_structure()
     joint = structure.joints[0]
     x0 = np.array([1.0, -1.0])
-    modes = ModalAmplitudeAveraging(variant="appendix").linearize(structure, x0)
+    modes = AmplitudeAveraging(variant="appendix").modes(structure, x0)
     values, shapes = reference_modes(structure.stiffness, structure.mass)
     assert_same_shapes(modes, shapes, atol=1e-13)
     for mode, value, shape in zip(modes, values, shapes.T):
@@ -173,7 +191,7 @@ def test_appendix_paper_case_shapes_and_shift():
 @pytest.mark.parametrize("lumped", [True, False])
 def test_appendix_chain_shapes_unchanged(lumped):
     structure = chain_structure(lumped=lumped)
-    modes = ModalAmplitudeAveraging(variant="appendix").linearize(structure, CHAIN_X0)
+    modes = AmplitudeAveraging(variant="appendix").modes(structure, CHAIN_X0)
     values, shapes = reference_modes(structure.stiffness, structure.mass)
     assert_same_shapes(modes, shapes, atol=1e-12)
     assert all(mode.iterations <= 2 for mode in modes)
@@ -184,7 +202,7 @@ def test_appendix_chain_shapes_unchanged(lumped):
 
 def test_appendix_never_slipping_adds_stuck_modal_stiffness():
     structure = paper_structure(slip_force=1e6)
-    modes = ModalAmplitudeAveraging(variant="appendix").linearize(structure, [1.0, -1.0])
+    modes = AmplitudeAveraging(variant="appendix").modes(structure, [1.0, -1.0])
     values, shapes = reference_modes(structure.stiffness, structure.mass)
     for mode, value, shape in zip(modes, values, shapes.T):
         phi = np.array([1.0, -1.0]) @ shape
@@ -196,7 +214,7 @@ def test_appendix_never_slipping_adds_stuck_modal_stiffness():
 @pytest.mark.parametrize("make, x0", [(paper_structure, np.array([1.0, -1.0])), (chain_structure, CHAIN_X0)])
 def test_physical_never_slipping_gives_stuck_modes(make, x0):
     structure = make(1e6) if make is chain_structure else make(slip_force=1e6)
-    modes = ModalAmplitudeAveraging(variant="physical").linearize(structure, x0)
+    modes = AmplitudeAveraging(variant="physical").modes(structure, x0)
     values, shapes = reference_modes(stuck_matrix(structure), structure.mass)
     assert all(b0 < 1.0 for mode in modes for b0 in mode.b0_star.values())
     assert_same_shapes(modes, shapes, atol=1e-12)
@@ -210,7 +228,7 @@ def test_physical_tiny_slip_force_tends_to_linear_part_modes():
     values, shapes = reference_modes(structure.stiffness, structure.mass)
     distances = []
     for scale in (1e-2, 1e-4, 1e-6):
-        modes = ModalAmplitudeAveraging(variant="physical").linearize(chain_structure(scale), CHAIN_X0)
+        modes = AmplitudeAveraging(variant="physical").modes(chain_structure(scale), CHAIN_X0)
         shape_error = max(
             min(np.max(np.abs(mode.shape - shape)), np.max(np.abs(mode.shape + shape)))
             for mode, shape in zip(modes, shapes.T)
@@ -242,7 +260,7 @@ def independent_joint_stiffness(structure, shapes, x0):
 @pytest.mark.parametrize("make, x0", [(paper_structure, np.array([1.0, -1.0])), (chain_structure, CHAIN_X0)])
 def test_physical_fixed_point_residual(make, x0):
     structure = make()
-    method = ModalAmplitudeAveraging(variant="physical", tolerance=1e-10)
+    method = AmplitudeAveraging(variant="physical", tolerance=1e-10)
     values, shapes, iterations = method.mode_shapes(structure, x0)
     assert 2 <= iterations < method.max_iterations
     k_joint = independent_joint_stiffness(structure, shapes, x0)
@@ -294,7 +312,7 @@ def eigenvalue_clusters(values, tolerance):
 def test_physical_all_modes_of_a_truss_reach_the_fixed_point_and_agree_with_ten_modes():
     model = small_slipping_truss()
     structure, x0, mass = model.structure, model.initial_displacement, model.structure.mass
-    method = ModalAmplitudeAveraging(variant="physical")
+    method = AmplitudeAveraging(variant="physical", n_modes=None)
     values, shapes, iterations = method.mode_shapes(structure, x0)
     assert structure.n_dof == 84 and iterations < method.max_iterations
     # the fixed point, checked independently: kbar from the closed-form Jenkins means at the final
@@ -317,7 +335,7 @@ def test_physical_all_modes_of_a_truss_reach_the_fixed_point_and_agree_with_ten_
     # the lowest 10 of a 10-mode run differ only by the joint stretch the modes above 10 carry: that
     # share r_j of joint j's squared stretch moves kbar_j by at most r_j kd_j (the per-mode means lie
     # in [0, kd_j]), hence, to first order, omega_i by at most sum_j r_j kd_j phi_ij^2 / (2 omega_i^2)
-    ten_values, ten_shapes, _ = ModalAmplitudeAveraging(variant="physical", n_modes=10).mode_shapes(structure, x0)
+    ten_values, ten_shapes, _ = AmplitudeAveraging(variant="physical", n_modes=10).mode_shapes(structure, x0)
     phi = b @ shapes
     stretch = (phi * y0) ** 2
     share = stretch[:, 10:].sum(axis=1) / stretch.sum(axis=1)
@@ -330,9 +348,9 @@ def test_physical_all_modes_of_a_truss_reach_the_fixed_point_and_agree_with_ten_
 
 
 def test_physical_max_iterations_raises_naming_count_and_change():
-    method = ModalAmplitudeAveraging(variant="physical", tolerance=1e-14, max_iterations=1)
+    method = AmplitudeAveraging(variant="physical", tolerance=1e-14, max_iterations=1)
     with pytest.raises(ModalIterationError, match=r"1 iteration.*last change") as info:
-        method.linearize(paper_structure(), [1.0, -1.0])
+        method.modes(paper_structure(), [1.0, -1.0])
     assert isinstance(info.value, RuntimeError)
     assert info.value.iterations == 1
     assert info.value.change > 1e-14
@@ -343,7 +361,7 @@ def test_physical_max_iterations_raises_naming_count_and_change():
 def test_paper_two_dof_case(variant):
     structure = paper_structure()
     x0 = np.array([1.0, -1.0])  # joint stretch 2 = 5 x_crit
-    result = ModalAmplitudeAveraging(variant=variant).estimate(Model(structure, x0), 100.0)
+    result = AmplitudeAveraging(variant=variant).estimate(Model(structure, x0), 100.0)
     assert result.labels == ("mode 1", "mode 2")
     mode_1, mode_2 = result.modes
     assert mode_1.omega < mode_2.omega
@@ -369,8 +387,8 @@ def test_paper_two_dof_case(variant):
 def test_chain_runs_and_is_consistent(variant):
     structure = chain_structure(lumped=False)
     t_end = 80.0
-    result = ModalAmplitudeAveraging(variant=variant, n_envelope=50).estimate(Model(structure, CHAIN_X0), t_end)
-    assert result.method == "modal-amplitude-averaging"
+    result = AmplitudeAveraging(variant=variant, n_envelope=50).estimate(Model(structure, CHAIN_X0), t_end)
+    assert result.method == "amplitude-averaging" and result.variant == variant
     assert result.labels == tuple(f"mode {i}" for i in range(1, 6))
     assert all(isinstance(mode, LinearizedMode) for mode in result.modes)
     assert [mode.index for mode in result.modes] == [1, 2, 3, 4, 5]
@@ -400,42 +418,45 @@ def test_chain_runs_and_is_consistent(variant):
 def test_modal_response_of_a_stuck_mode_solves_its_equation(damping):
     # the joint never slips: the history is the stuck linear oscillator from rest
     structure = Structure.single_dof(mass=1.0, stiffness=2.0, damping=damping, joint=JenkinsJoint("j", 1.0, 10.0))
-    result = ModalAmplitudeAveraging().estimate(Model(structure, [0.7]), 20.0)
+    result = AmplitudeAveraging().estimate(Model(with_idle_oscillator(structure), [0.7, 0.0]), 20.0)
+    row = [i for i, m in enumerate(result.modes) if abs(m.shape[0]) > 0.5][0]
     times = np.linspace(0.0, 20.0, 101)
     solution = integrate.solve_ivp(
         lambda t, z: [z[1], -damping * z[1] - 3.0 * z[0]], (0.0, 20.0), [0.7, 0.0], t_eval=times, rtol=1e-11, atol=1e-13
     )
-    np.testing.assert_allclose(modal_response(result, times)[0], solution.y[0], atol=1e-9)
+    np.testing.assert_allclose(modal_response(result, times)[row], solution.y[0], atol=1e-9)
 
 
 def test_appendix_truncated_modes_are_the_lowest_of_the_full_set():
     structure = chain_structure()
-    full = ModalAmplitudeAveraging(variant="appendix").linearize(structure, CHAIN_X0)
-    lowest = ModalAmplitudeAveraging(variant="appendix", n_modes=2).linearize(structure, CHAIN_X0)
+    full = AmplitudeAveraging(variant="appendix").modes(structure, CHAIN_X0)
+    lowest = AmplitudeAveraging(variant="appendix", n_modes=2).modes(structure, CHAIN_X0)
     assert len(lowest) == 2
     for a, b in zip(lowest, full):
         np.testing.assert_allclose(a.shape, b.shape, atol=1e-12)
         assert a.omega == pytest.approx(b.omega, rel=1e-12)
         assert a.zeta == pytest.approx(b.zeta, rel=1e-12)
-    physical = ModalAmplitudeAveraging(variant="physical", n_modes=2).estimate(Model(structure, CHAIN_X0), 10.0)
+    physical = AmplitudeAveraging(variant="physical", n_modes=2).estimate(Model(structure, CHAIN_X0), 10.0)
     assert len(physical.modes) == 2 and reconstruct(physical, [0.0, 1.0]).shape == (5, 2)
 
 
 # -- the estimate() driver ----------------------------------------------------
-def test_estimate_dispatches_multi_dof_amplitude_averaging_to_modal():
+def test_estimate_runs_one_method_on_any_number_of_dof():
     model = Model(paper_structure(), [1.0, -1.0])
-    assert METHODS["modal-amplitude-averaging"] is ModalAmplitudeAveraging
+    assert set(METHODS) == {"half-cycle", "amplitude-averaging"}
     default = estimate(model, 50.0)
-    explicit = ModalAmplitudeAveraging().estimate(model, 50.0)
-    by_name = estimate(model, 50.0, method="modal-amplitude-averaging")
-    assert default.method == by_name.method == "modal-amplitude-averaging"
+    explicit = AmplitudeAveraging().estimate(model, 50.0)
+    by_name = estimate(model, 50.0, method="amplitude-averaging")
+    assert default.method == by_name.method == "amplitude-averaging"
+    assert default.variant == "physical"  # one default modal variant everywhere
     for result in (default, by_name):
         assert [m.omega for m in result.modes] == [m.omega for m in explicit.modes]
     configured = estimate(model, 50.0, method=AmplitudeAveraging(frequency="instantaneous"))
-    reference = ModalAmplitudeAveraging(frequency="instantaneous").linearize(model.structure, model.initial_displacement)
+    reference = AmplitudeAveraging(frequency="instantaneous").modes(model.structure, model.initial_displacement)
     assert [m.zeta for m in configured.modes] == [m.zeta for m in reference]
     single = estimate(Model(SDF_CASES["one joint"][0], [1.3]), 50.0)
     assert single.method == "amplitude-averaging" and single.linearized is not None and single.modes is None
+    assert single.variant is None
 
 
 # -- bad input ----------------------------------------------------------------
@@ -457,15 +478,15 @@ def test_estimate_dispatches_multi_dof_amplitude_averaging_to_modal():
 )
 def test_bad_options_name_the_field(options, field):
     with pytest.raises(ValueError, match=f"`{field}`"):
-        ModalAmplitudeAveraging(**options)
+        AmplitudeAveraging(**options)
 
 
 def test_bad_use_raises():
     structure = paper_structure()
     with pytest.raises(ValueError, match="`n_modes`"):
-        ModalAmplitudeAveraging(n_modes=3).linearize(structure, [1.0, -1.0])
+        AmplitudeAveraging(n_modes=3).modes(structure, [1.0, -1.0])
     with pytest.raises(ValueError, match="`initial_displacement`"):
-        ModalAmplitudeAveraging().linearize(structure, [1.0, -1.0, 0.0])
+        AmplitudeAveraging().modes(structure, [1.0, -1.0, 0.0])
     single = AmplitudeAveraging().estimate(Model(SDF_CASES["one joint"][0], [1.3]), 10.0)
     with pytest.raises(ValueError, match="`estimate`"):
         reconstruct(single, [0.0])
@@ -474,34 +495,32 @@ def test_bad_use_raises():
         joints=(JenkinsJoint("j", 1.0, 0.1),), connections=[[1.0, -1.0]],
     )
     with pytest.raises(ValueError, match="rigid-body"):
-        ModalAmplitudeAveraging().linearize(free, [1.0, -1.0])
+        AmplitudeAveraging().modes(free, [1.0, -1.0])
 
 
 def test_repeated_frequencies_are_aligned_with_the_release():
     # two identical uncoupled oscillators with one joint each: a repeated frequency; the release excites
     # only the combination x0, so exactly one mode of the pair carries it whatever eigh returned
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging
-
     joints = (JenkinsJoint("A", 0.5, 0.1), JenkinsJoint("B", 0.5, 0.1))
     structure = Structure(mass=np.eye(2), stiffness=np.eye(2), damping=0.01 * np.eye(2), joints=joints,
                           connections=np.eye(2))
     x0 = np.array([3.0, 4.0])
-    modes = ModalAmplitudeAveraging(variant="appendix").linearize(structure, x0)
+    modes = AmplitudeAveraging(variant="appendix").modes(structure, x0)
     y0 = sorted(abs(mode.modal_initial_displacement) for mode in modes)
     assert y0[0] == pytest.approx(0.0, abs=1e-12) and y0[1] == pytest.approx(5.0, rel=1e-12)
     # in physical coordinates the two joints soften differently (stretch 3 and 4), the degeneracy splits
     # and the modes are the two DOFs
-    modes = ModalAmplitudeAveraging(variant="physical").linearize(structure, x0)
+    modes = AmplitudeAveraging(variant="physical").modes(structure, x0)
     y0 = sorted(abs(mode.modal_initial_displacement) for mode in modes)
     assert y0 == pytest.approx([3.0, 4.0], rel=1e-9)
 
 
 def test_appendix_with_a_truncated_basis_converges_and_keeps_shapes():
     from jointdyn import examples
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging, eigenmodes
+    from jointdyn.modes import eigenmodes
 
     model = examples.chain(n_dof=8, joints_at=(0, 3, 6))
-    modes = ModalAmplitudeAveraging(variant="appendix", n_modes=3).linearize(model.structure, model.initial_displacement)
+    modes = AmplitudeAveraging(variant="appendix", n_modes=3).modes(model.structure, model.initial_displacement)
     _, shapes = eigenmodes(model.structure.stiffness, model.structure.mass, 3)
     for mode in modes:
         overlap = np.max(np.abs(shapes.T @ model.structure.mass @ mode.shape))

@@ -1,8 +1,8 @@
-"""Modal optimisation (optimize.optimize_modal, verify_modal) against closed forms and brute force.
+"""Optimisation of multi-DOF structures (optimize.optimize, verify) against closed forms and brute force.
 
 References are built here, independently of the optimiser's code path: the
 paper's closed-form Jenkins curves (``jenkins.average_damping_star`` etc.) on a
-hand-derived modal SDF, dense scans through ``ModalAmplitudeAveraging``
+hand-derived modal SDF, dense scans through ``AmplitudeAveraging.modes``
 directly, and the single-DOF optimiser.
 
 The paper's 2-DOF case (Figs. 6-8) does not state its release ``x0``. The
@@ -23,12 +23,18 @@ import pytest
 from scipy import optimize as scipy_optimize
 
 from jointdyn import examples, optimize
-from jointdyn.estimate.modal import ModalAmplitudeAveraging
+from jointdyn.estimate import AmplitudeAveraging
 from jointdyn.joints import jenkins
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
 PAPER_X0 = (0.0, 4.0)
+RATIOS = ("friction-damping-ratio", "average-damping-ratio", "first-swing-damping-ratio")
+
+
+def friction(modes):
+    """Friction damping ratio of each linearised mode (-)."""
+    return np.array([m.zeta - m.viscous_zeta for m in modes])
 
 
 # -- a 2-DOF system whose joint sees mode 2 only ------------------------------
@@ -64,16 +70,16 @@ def mode_2_closed_form(b, criterion):
     """
     k_2, k_joint = K1 + 2 * K3, 2 * KD
     r = k_2 / k_joint
-    if criterion == "first-swing":
+    if criterion == "first-swing-damping-ratio":
         return jenkins.damping_star(b) / (r + jenkins.stiffness_star(b))
-    friction = jenkins.average_damping_star(b) / (r + jenkins.average_stiffness_star(b))
-    if criterion == "average-damping":
-        return friction
+    share = jenkins.average_damping_star(b) / (r + jenkins.average_stiffness_star(b))
+    if criterion == "friction-damping-ratio":
+        return share
     omega = np.sqrt(k_2 + k_joint * jenkins.average_stiffness_star(b))
-    return friction + C / (2 * omega)
+    return share + C / (2 * omega)
 
 
-@pytest.mark.parametrize("criterion", optimize.MODAL_CRITERIA)
+@pytest.mark.parametrize("criterion", RATIOS)
 @pytest.mark.parametrize("x0", [(1.0, -1.0), (1.7, -0.3)], ids=["antisymmetric", "mixed"])
 def test_mode_2_of_the_symmetric_system_is_the_closed_form_modal_sdf(criterion, x0):
     stretch = abs(x0[0] - x0[1])  # = |phi_2 y_20|: x0's mode-1 part does not stretch the joint
@@ -83,42 +89,45 @@ def test_mode_2_of_the_symmetric_system_is_the_closed_form_modal_sdf(criterion, 
     b_best = scipy_optimize.minimize_scalar(lambda b: -mode_2_closed_form(b, criterion),
                                             bounds=(grid[k - 1], grid[k + 1]), method="bounded",
                                             options={"xatol": 1e-12}).x
-    result = optimize.optimize_modal(symmetric_model(x0=x0), ["J"], mode=1, criterion=criterion)
+    result = optimize.optimize(symmetric_model(x0=x0), ["J"], criterion, mode=2)
     assert result.objective == pytest.approx(mode_2_closed_form(b_best, criterion), rel=1e-8)
     assert result.objective >= values.max() * (1 - 1e-10)
     assert result.slip_forces[0] == pytest.approx(KD * stretch / b_best, rel=1e-5)
-    assert result.b0_star_after[1]["J"] == pytest.approx(b_best, rel=1e-5)
+    assert result.modes_after[1].b0_star["J"] == pytest.approx(b_best, rel=1e-5)
+    assert result.b0_star["J"] == result.modes_after[1].b0_star["J"]
     # mode 1 is untouched: no friction damping, same frequency sqrt(K1)
-    assert result.friction_zeta_after[0] == 0.0
-    assert result.omega_after[0] == pytest.approx(np.sqrt(K1), rel=1e-12)
+    assert friction(result.modes_after)[0] == 0.0
+    assert result.modes_after[0].omega == pytest.approx(np.sqrt(K1), rel=1e-12)
 
 
 def test_mode_2_friction_optimum_is_not_point_b():
     # the damping ratio, not cbar_e*, is maximised: B0* > 3.1626 (NOTES.md §2)
-    result = optimize.optimize_modal(symmetric_model(), ["J"], mode=1)
-    assert result.b0_star_after[1]["J"] > 3.5
+    result = optimize.optimize(symmetric_model(), ["J"], "friction-damping-ratio", mode=2)
+    assert result.b0_star["J"] > 3.5
+    # the paper's cbar_e* of the same mode peaks at point B, generalised through the joints' stuck stiffness
+    cbar = optimize.optimize(symmetric_model(), ["J"], "average-damping", mode=2)
+    assert cbar.b0_star["J"] == pytest.approx(3.1626, rel=1e-4)
 
 
-def test_single_dof_equals_the_single_dof_damping_ratio_optimum():
-    # one mode, c = 0: modal friction damping ratio = total AA damping ratio of the SDF
+def test_single_dof_friction_ratio_equals_the_total_ratio_without_viscous_damping():
+    # one mode, c = 0: the friction damping ratio is the total AA damping ratio of the SDF
     model = examples.single_dof(0.5, b0=5.0, damping=0.0)
-    modal = optimize.optimize_modal(model, ["J1"], mode=0)
-    single = optimize.optimize_joint(model, "J1", "average-damping-ratio")
-    assert modal.slip_forces[0] == pytest.approx(single.slip_force, rel=1e-5)
-    assert modal.objective == pytest.approx(single.objective, rel=1e-9)
-    assert modal.b0_star_after[0]["J1"] == pytest.approx(4.57, abs=0.01)
+    share = optimize.optimize(model, ["J1"], "friction-damping-ratio")
+    total = optimize.optimize(model, "J1", "average-damping-ratio")
+    assert share.slip_forces[0] == pytest.approx(total.slip_forces[0], rel=1e-5)
+    assert share.objective == pytest.approx(total.objective, rel=1e-9)
+    assert share.b0_star["J1"] == pytest.approx(4.57, abs=0.01)
 
 
 # -- the paper's 2-DOF system -------------------------------------------------
 def friction_zetas(slip_force, x0=PAPER_X0):
     model = examples.two_dof(slip_force, x0)
-    modes = ModalAmplitudeAveraging(variant="physical").linearize(model.structure, model.initial_displacement)
-    return np.array([m.zeta - m.viscous_zeta for m in modes])
+    return friction(AmplitudeAveraging(variant="physical").modes(model.structure, model.initial_displacement))
 
 
 @pytest.fixture(scope="module")
 def paper_mode_2():
-    return optimize.optimize_modal(examples.two_dof(0.1, PAPER_X0), ["J1"], mode=1)
+    return optimize.optimize(examples.two_dof(0.1, PAPER_X0), ["J1"], "friction-damping-ratio", mode=2)
 
 
 def test_paper_mode_2_optimum(paper_mode_2):
@@ -132,17 +141,17 @@ def test_paper_mode_2_optimum(paper_mode_2):
     assert abs(np.log(forces[np.argmax(scan)] / result.slip_forces[0])) <= np.log(forces[1] / forces[0])
     # mode 2 damps more than at muN = 0.1; mode 1 stops slipping (B0* < 1): its friction damping is lost
     before = friction_zetas(0.1)
-    assert result.friction_zeta_before == pytest.approx(before, rel=1e-12)
-    assert result.friction_zeta_after[1] > 1.3 * before[1]
-    assert before[0] > 0.0 and result.friction_zeta_after[0] == 0.0
-    assert result.b0_star_before[0]["J1"] > 1.0 > result.b0_star_after[0]["J1"]
-    assert result.zeta_after[0] < result.zeta_before[0]
+    assert friction(result.modes_before) == pytest.approx(before, rel=1e-12)
+    assert friction(result.modes_after)[1] > 1.3 * before[1]
+    assert before[0] > 0.0 and friction(result.modes_after)[0] == 0.0
+    assert result.modes_before[0].b0_star["J1"] > 1.0 > result.modes_after[0].b0_star["J1"]
+    assert result.modes_after[0].zeta < result.modes_before[0].zeta
 
 
 def test_paper_mode_2_optimum_is_the_modal_sdf_formula(paper_mode_2):
     # at the optimum, mode 2's friction ratio is cbar*(B)/(k_2/(kd phi^2) + kbar*(B)) with its own shape
     model = paper_mode_2.model
-    modes = ModalAmplitudeAveraging(variant="physical").linearize(model.structure, model.initial_displacement)
+    modes = AmplitudeAveraging(variant="physical").modes(model.structure, model.initial_displacement)
     u, phi = modes[1].shape, modes[1].participation["J1"]
     b = 0.25 * abs(phi * (u @ model.initial_displacement)) / paper_mode_2.slip_forces[0]
     r = (u @ model.structure.stiffness @ u) / (0.25 * phi**2)
@@ -152,32 +161,33 @@ def test_paper_mode_2_optimum_is_the_modal_sdf_formula(paper_mode_2):
 
 def test_paper_optimum_scales_with_the_release():
     # Coulomb similarity: x0 -> 2 x0 and muN -> 2 muN leave every B0* and mode unchanged
-    one = optimize.optimize_modal(examples.two_dof(0.1, PAPER_X0), ["J1"], mode=1)
-    two = optimize.optimize_modal(examples.two_dof(0.2, 2 * np.array(PAPER_X0)), ["J1"], mode=1)
+    one = optimize.optimize(examples.two_dof(0.1, PAPER_X0), ["J1"], "friction-damping-ratio", mode=2)
+    two = optimize.optimize(examples.two_dof(0.2, 2 * np.array(PAPER_X0)), ["J1"], "friction-damping-ratio", mode=2)
     assert two.slip_forces[0] == pytest.approx(2 * one.slip_forces[0], rel=1e-6)
     assert two.objective == pytest.approx(one.objective, rel=1e-9)
 
 
 def test_paper_mode_1_optimum_detunes_mode_2():
-    result = optimize.optimize_modal(examples.two_dof(0.1, PAPER_X0), ["J1"], mode=0)
+    result = optimize.optimize(examples.two_dof(0.1, PAPER_X0), ["J1"], "friction-damping-ratio", mode=1)
     forces = np.geomspace(0.01, 0.3, 41)
     scan = np.array([friction_zetas(f)[0] for f in forces])
     assert result.objective >= scan.max() * (1 - 1e-12)
     assert 0.03 < result.slip_forces[0] < 0.08
-    assert result.friction_zeta_after[0] > result.friction_zeta_before[0]
+    before, after = friction(result.modes_before), friction(result.modes_after)
+    assert after[0] > before[0]
     # mode 2 is pushed far past its optimum (B0* ~ 3.3)
-    assert result.b0_star_after[1]["J1"] > 15
-    assert result.friction_zeta_after[1] < 0.8 * result.friction_zeta_before[1]
+    assert result.modes_after[1].b0_star["J1"] > 15
+    assert after[1] < 0.8 * before[1]
 
 
 # -- weights ------------------------------------------------------------------
-@pytest.mark.parametrize("mode", [0, 1])
+@pytest.mark.parametrize("mode", [1, 2])
 def test_weight_on_one_mode_is_that_mode(mode):
     model = examples.two_dof(0.1, PAPER_X0)
-    single = optimize.optimize_modal(model, ["J1"], mode=mode)
+    single = optimize.optimize(model, ["J1"], "friction-damping-ratio", mode=mode)
     weights = np.zeros(2)
-    weights[mode] = 3.0
-    weighted = optimize.optimize_modal(model, ["J1"], weights=weights)
+    weights[mode - 1] = 3.0
+    weighted = optimize.optimize(model, ["J1"], "friction-damping-ratio", weights=weights)
     assert weighted.slip_forces[0] == pytest.approx(single.slip_forces[0], rel=1e-6)
     assert weighted.objective == pytest.approx(3.0 * single.objective, rel=1e-10)
     assert weighted.mode is None and single.mode == mode
@@ -186,23 +196,23 @@ def test_weight_on_one_mode_is_that_mode(mode):
 
 def test_equal_weights_beat_both_single_mode_optima():
     model = examples.two_dof(0.1, PAPER_X0)
-    both = optimize.optimize_modal(model, ["J1"], weights=[1.0, 1.0])
-    for mode in (0, 1):
-        other = optimize.optimize_modal(model, ["J1"], mode=mode)
-        assert both.objective >= other.friction_zeta_after.sum() - 1e-12
-    assert both.objective == pytest.approx(both.friction_zeta_after.sum(), rel=1e-12)
+    both = optimize.optimize(model, ["J1"], "friction-damping-ratio", weights=[1.0, 1.0])
+    for mode in (1, 2):
+        other = optimize.optimize(model, ["J1"], "friction-damping-ratio", mode=mode)
+        assert both.objective >= friction(other.modes_after).sum() - 1e-12
+    assert both.objective == pytest.approx(friction(both.modes_after).sum(), rel=1e-12)
 
 
 # -- several joints -----------------------------------------------------------
 @pytest.fixture(scope="module")
 def chain_two_joints():
     model = examples.chain()
-    return model, optimize.optimize_modal(model, ["J1", "J3"], mode=0)
+    return model, optimize.optimize(model, ["J1", "J3"], "friction-damping-ratio", mode=1)
 
 
 def test_two_joints_beat_each_joint_alone(chain_two_joints):
     model, both = chain_two_joints
-    alone = [optimize.optimize_modal(model, [name], mode=0) for name in ("J1", "J3")]
+    alone = [optimize.optimize(model, [name], "friction-damping-ratio", mode=1) for name in ("J1", "J3")]
     assert both.objective >= max(result.objective for result in alone) - 1e-12
     assert both.objective > 1.2 * max(result.objective for result in alone)
     for k, result in enumerate(alone):
@@ -215,7 +225,7 @@ def test_two_joints_beat_each_joint_alone(chain_two_joints):
 
 def test_two_joints_beat_a_brute_force_grid(chain_two_joints):
     model, both = chain_two_joints
-    solver = ModalAmplitudeAveraging(variant="physical")
+    solver = AmplitudeAveraging(variant="physical")
     low, high = np.log(np.array(both.bounds)).T
     # the optimum is on a ridge: grid the part of the box around it, 11 x 11
     centre = np.log(both.slip_forces)
@@ -225,7 +235,7 @@ def test_two_joints_beat_a_brute_force_grid(chain_two_joints):
         for b in g2:
             structure = model.structure.with_joint("J1", model.structure.joints[0].with_slip_force(np.exp(a)))
             structure = structure.with_joint("J3", structure.joints[1].with_slip_force(np.exp(b)))
-            mode = solver.linearize(structure, model.initial_displacement)[0]
+            mode = solver.modes(structure, model.initial_displacement)[0]
             best = max(best, mode.zeta - mode.viscous_zeta)
     assert both.objective >= best - 1e-12
 
@@ -233,18 +243,18 @@ def test_two_joints_beat_a_brute_force_grid(chain_two_joints):
 def test_user_bounds_are_respected():
     model = examples.chain()
     bounds = [(0.1, 0.3), None]
-    result = optimize.optimize_modal(model, ["J1", "J3"], mode=0, bounds=bounds)
+    result = optimize.optimize(model, ["J1", "J3"], "friction-damping-ratio", mode=1, bounds=bounds)
     assert 0.1 <= result.slip_forces[0] <= 0.3
     assert result.bounds[0] == (0.1, 0.3)
     assert result.slip_forces[0] == pytest.approx(0.1, rel=1e-6)  # unconstrained optimum 0.08 is below
 
 
 # -- results ------------------------------------------------------------------
-def test_as_dict_is_json_and_summary_names_every_mode(paper_mode_2):
-    payload = json.loads(json.dumps(paper_mode_2.as_dict()))
+def test_to_dict_is_json_and_summary_names_every_mode(paper_mode_2):
+    payload = json.loads(json.dumps(paper_mode_2.to_dict()))
     for key in ("criterion", "joints", "slip_force", "normal_load", "mode", "objective", "modes"):
         assert key in payload
-    assert payload["normal_load"] == {"J1": None}
+    assert payload["normal_load"] == {"J1": None} and payload["mode"] == 2
     assert payload["slip_force"]["J1"] == pytest.approx(paper_mode_2.slip_forces[0])
     assert len(payload["modes"]) == 2
     assert payload["modes"][1]["friction_zeta_after"] == pytest.approx(paper_mode_2.objective)
@@ -256,9 +266,9 @@ def test_as_dict_is_json_and_summary_names_every_mode(paper_mode_2):
 
 def test_normal_load_is_reported():
     joint = JenkinsJoint.from_normal_load("J", stiffness=KD, friction_coefficient=0.2, normal_load=1.5)
-    result = optimize.optimize_modal(symmetric_model(joint=joint), ["J"], mode=1)
+    result = optimize.optimize(symmetric_model(joint=joint), ["J"], "friction-damping-ratio", mode=2)
     assert result.normal_loads[0] == pytest.approx(result.slip_forces[0] / 0.2)
-    assert result.as_dict()["normal_load"]["J"] == pytest.approx(result.slip_forces[0] / 0.2)
+    assert result.to_dict()["normal_load"]["J"] == pytest.approx(result.slip_forces[0] / 0.2)
 
 
 # -- verification by exact integration ----------------------------------------
@@ -276,7 +286,7 @@ def test_exact_mode_2_optimum_is_near_the_predicted_one(paper_mode_2):
     """
     model = examples.two_dof(0.1, PAPER_X0)
     forces = paper_mode_2.slip_forces[0] * np.geomspace(0.4, 2.5, 9)
-    sweep = optimize.verify_modal(model, "J1", 1, forces, t_end=200.0)
+    sweep = optimize.verify(model, "J1", forces, 200.0, "friction-damping-ratio", mode=2)
     assert sweep.best_predicted == pytest.approx(paper_mode_2.slip_forces[0], rel=0.05)
     assert abs(np.log(sweep.best_measured / sweep.best_predicted)) < np.log(1.5)
     at_aa_optimum = sweep.measured[np.argmin(np.abs(np.log(forces / paper_mode_2.slip_forces[0])))]
@@ -284,7 +294,6 @@ def test_exact_mode_2_optimum_is_near_the_predicted_one(paper_mode_2):
     # measured and predicted friction damping ratios agree to 20% over the sweep (B0* from 8 to 1.3)
     assert sweep.measured == pytest.approx(sweep.predicted, rel=0.2)
     assert np.all(sweep.amplitude_range[:, 1] < sweep.amplitude_range[:, 0])
-    assert sweep.wall_time_s < 15.0
 
 
 def test_exact_mode_1_damping_is_below_the_aa_prediction():
@@ -297,27 +306,27 @@ def test_exact_mode_1_damping_is_below_the_aa_prediction():
     half the predicted one, and the exact sweep's optimum lies higher (~0.09).
     """
     model = examples.two_dof(0.1, PAPER_X0)
-    sweep = optimize.verify_modal(model, "J1", 0, [0.04, 0.05, 0.0625], t_end=500.0)
+    sweep = optimize.verify(model, "J1", [0.04, 0.05, 0.0625], 500.0, "friction-damping-ratio", mode=1)
     assert np.all(sweep.measured < 0.7 * sweep.predicted)
     assert np.all(sweep.measured > 0.0)
 
 
 def test_exact_modal_sdf_is_measured_like_the_single_dof_sweep():
-    # the symmetric system's mode 2 is an exact SDF (mode 1 does not couple): verify_modal's measure
-    # there must equal the single-DOF measure of the same SDF run through optimize.verify
+    # the symmetric system's mode 2 is an exact SDF (mode 1 does not couple): the multi-DOF measure there
+    # must equal the single-DOF measure of the same SDF, predicted and measured alike
     model = symmetric_model(x0=(1.0, -1.0))
     forces = np.array([0.15, 0.25, 0.4])
-    modal = optimize.verify_modal(model, "J", 1, forces, t_end=150.0)
-    k_2, k_joint = K1 + 2 * K3, 2 * KD
+    k_2 = K1 + 2 * K3
     # the modal SDF in physical form: y2 = (x1 - x2)/sqrt 2, joint across it with factor sqrt 2
     sdf = Model(Structure(mass=[[1.0]], stiffness=[[k_2]], damping=[[C]],
                           joints=(JenkinsJoint("J", stiffness=KD, slip_force=0.3),), connections=[[np.sqrt(2.0)]]),
                 [np.sqrt(2.0)])
-    single = optimize.verify(sdf, "J", "average-damping-ratio", forces, t_end=150.0)
-    viscous = C / (2 * np.sqrt(k_2 + k_joint * jenkins.average_stiffness_star(modal.b0_star)))
-    assert modal.predicted == pytest.approx(single.predicted - viscous, rel=1e-9)
-    # single-DOF measure is sigma/omega_d (total); the modal one is the friction share about omega_n
-    assert modal.measured == pytest.approx(single.measured - viscous, rel=3e-3)
+    for criterion in ("friction-damping-ratio", "average-damping-ratio", "average-damping"):
+        modal = optimize.verify(model, "J", forces, 150.0, criterion, mode=2)
+        single = optimize.verify(sdf, "J", forces, 150.0, criterion)
+        assert modal.predicted == pytest.approx(single.predicted, rel=1e-9)
+        assert modal.measured == pytest.approx(single.measured, rel=1e-7)
+        assert modal.b0_star == pytest.approx(single.b0_star, rel=1e-12)
 
 
 # -- bad input ----------------------------------------------------------------
@@ -327,51 +336,54 @@ def test_exact_modal_sdf_is_measured_like_the_single_dof_sweep():
         ({"joints": ["J9"]}, "joints"),
         ({"joints": []}, "joints"),
         ({"joints": ["J1", "J1"]}, "joints"),
-        ({"mode": 2}, "mode"),
-        ({"mode": -1}, "mode"),
+        ({"mode": 3}, "mode"),
+        ({"mode": 0}, "mode"),
         ({"weights": [1.0, -0.5]}, "weights"),
         ({"weights": [1.0]}, "weights"),
         ({"weights": [0.0, 0.0]}, "weights"),
         ({"bounds": (0.5, 0.1)}, "bounds"),
         ({"bounds": [(0.1, 0.5), (0.1, 0.5)]}, "bounds"),
         ({"bounds": (-0.1, 0.5)}, r"bounds\[0\]\[0\]"),
-        ({"criterion": "range"}, "criterion"),
-        ({"variant": "exact"}, "variant"),
+        ({"criterion": "fastest"}, "criterion"),
+        ({"criterion": "range"}, "amplitude_range"),
+        ({"method": "exact"}, "variant"),
     ],
 )
 def test_bad_input_names_the_field(kwargs, field):
-    args = {"joints": ["J1"], "mode": 1}
+    args = {"joints": ["J1"], "mode": 2}
     args.update(kwargs)
     with pytest.raises(ValueError, match=field):
-        optimize.optimize_modal(examples.two_dof(0.1, PAPER_X0), **args)
+        optimize.optimize(examples.two_dof(0.1, PAPER_X0), **args)
 
 
 def test_a_joint_the_target_mode_does_not_stretch_is_refused():
     with pytest.raises(ValueError, match="`joints`.*not stretched"):
-        optimize.optimize_modal(symmetric_model(), ["J"], mode=0)
+        optimize.optimize(symmetric_model(), ["J"], mode=1)
 
 
 def test_mode_must_be_an_integer():
     with pytest.raises(TypeError, match="mode"):
-        optimize.optimize_modal(examples.two_dof(0.1, PAPER_X0), ["J1"], mode=1.0)
+        optimize.optimize(examples.two_dof(0.1, PAPER_X0), ["J1"], mode=1.0)
 
 
-def test_verify_modal_bad_input():
+def test_verify_bad_input():
     model = examples.two_dof(0.1, PAPER_X0)
     with pytest.raises(ValueError, match="slip_forces"):
-        optimize.verify_modal(model, "J1", 1, [0.3, 0.2, 0.4], t_end=10.0)
+        optimize.verify(model, "J1", [0.3, 0.2, 0.4], 10.0, mode=2)
+    with pytest.raises(ValueError, match="slip_forces"):
+        optimize.verify(model, "J1", 2, 10.0, mode=2)
     with pytest.raises(ValueError, match="mode"):
-        optimize.verify_modal(model, "J1", 5, [0.1, 0.2, 0.4], t_end=10.0)
+        optimize.verify(model, "J1", [0.1, 0.2, 0.4], 10.0, mode=5)
     with pytest.raises(ValueError, match="`joint`: unknown joint 'J2'"):
-        optimize.verify_modal(model, "J2", 1, [0.1, 0.2, 0.4], t_end=10.0)
+        optimize.verify(model, "J2", [0.1, 0.2, 0.4], 10.0, mode=2)
 
 
 def test_shared_factor_on_one_joint_equals_the_single_joint_search():
     from jointdyn import examples, optimize
 
     model = examples.two_dof(0.1, (0.0, 4.0))
-    alone = optimize.optimize_modal(model, ["J1"], mode=1)
-    shared = optimize.optimize_modal(model, ["J1"], mode=1, shared=True)
+    alone = optimize.optimize(model, ["J1"], "friction-damping-ratio", mode=2)
+    shared = optimize.optimize(model, [["J1"]], "friction-damping-ratio", mode=2)
     assert shared.slip_forces[0] == pytest.approx(alone.slip_forces[0], rel=1e-6)
 
 
@@ -379,8 +391,9 @@ def test_shared_factor_keeps_ratios_and_is_no_better_than_free_joints():
     from jointdyn import examples, optimize
 
     model = examples.chain()
-    free = optimize.optimize_modal(model, ["J1", "J3"], mode=0)
-    shared = optimize.optimize_modal(model, ["J1", "J3"], mode=0, shared=True)
+    free = optimize.optimize(model, ["J1", "J3"], "friction-damping-ratio", mode=1)
+    shared = optimize.optimize(model, [["J1", "J3"]], "friction-damping-ratio", mode=1)
     ratio = shared.slip_forces / shared.slip_forces_before
     assert ratio[0] == pytest.approx(ratio[1], rel=1e-12)
+    assert shared.groups == (("J1", "J3"),) and free.groups == (("J1",), ("J3",))
     assert shared.objective <= free.objective * (1 + 1e-9)

@@ -21,6 +21,7 @@ import pytest
 import scipy.linalg
 from scipy.integrate import solve_ivp
 
+from jointdyn.joints.base import Joint
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.simulate import METHODS, Exact, _phase, simulate
 from jointdyn.structure import Model, Structure
@@ -494,7 +495,7 @@ def test_result_fields():
 # --------------------------------------------------------------------------
 # bad input
 # --------------------------------------------------------------------------
-class _DescribedJoint:
+class _DescribedJoint(Joint):
     """A joint known only by its describing function (like a measured one)."""
 
     name = "measured"
@@ -511,7 +512,7 @@ class _DescribedJoint:
 
 def test_bad_input():
     structure = Structure.single_dof(1.0, 1.0, 0.0, _DescribedJoint())
-    with pytest.raises(TypeError, match="time integration needs Jenkins joints; joint 'measured' is _DescribedJoint"):
+    with pytest.raises(TypeError, match="time integration needs a force law; joint 'measured' \\(_DescribedJoint\\)"):
         simulate(Model(structure, [1.0]), 10.0)
     model = fig2_model(0.5)
     for t_end in (0.0, -1.0):

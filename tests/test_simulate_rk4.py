@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pytest
 
+from jointdyn.joints.base import Joint
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.simulate import RK4, simulate
 from jointdyn.structure import Model, Structure
@@ -135,7 +136,7 @@ def test_bad_input():
     with pytest.raises(TypeError, match="dt"):
         RK4(dt="small")
 
-    class Described:
+    class Described(Joint):
         name = "measured"
         stuck_stiffness = linear_limit = slip_force = 1.0
 
@@ -146,5 +147,5 @@ def test_bad_input():
             return self
 
     structure = Structure.single_dof(1.0, 1.0, 0.0, Described())
-    with pytest.raises(TypeError, match="joint 'measured' is Described"):
+    with pytest.raises(TypeError, match="joint 'measured' \\(Described\\)"):
         simulate(Model(structure, [1.0]), 1.0, method=RK4(dt=0.1))

@@ -2,8 +2,8 @@
 
 References are computed here by other code paths: the single-DOF Amplitude
 Averaging (``estimate(..., "amplitude-averaging").linearized``) and the
-single-DOF measure ``optimize.measured_objective`` for one point, and
-``optimize.verify_modal`` for a two-DOF slip-force sweep.
+single-DOF measure ``optimize.measured`` for one point, and
+``optimize.verify`` for a two-DOF slip-force sweep.
 """
 
 import csv
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jointdyn import cli, examples, io, optimize, sweep
+from jointdyn import cli, decay, examples, io, optimize, sweep
 from jointdyn.estimate import estimate
 from jointdyn.simulate import simulate
 
@@ -112,10 +112,12 @@ def test_predicted_and_measured_columns_match_independent_calls(serial_table, sd
     friction = linear.friction_damping / (2.0 * np.sqrt(linear.mass * linear.stiffness))
     assert row["zeta_friction_predicted.x1"] == pytest.approx(friction, rel=1e-12)
     assert row["b0_star.x1.J1"] == pytest.approx(linear.b0_star["J1"], rel=1e-12)
-    # the single-DOF measure gives sigma / omega_d over the same range [B0, B_lin]; the table sigma / omega_n
+    # the table's measure is the optimiser's, sigma / omega_n over the same range [B0, B_lin]
     response = simulate(model, T_END)
-    ratio = optimize.measured_objective(model, response, "average-damping-ratio")
-    assert row["zeta_measured.x1"] == pytest.approx(ratio / np.sqrt(1.0 + ratio**2), rel=1e-12)
+    ratio = optimize.measured("average-damping-ratio", model.structure, 10.0, response.extrema[0])
+    assert row["zeta_measured.x1"] == pytest.approx(ratio, rel=1e-12)
+    sigma, omega_d = decay.decay_rate(response.extrema[0], 10.0, 10.0, linear.amplitude_range[0])
+    assert row["zeta_measured.x1"] == pytest.approx(sigma / np.hypot(sigma, omega_d), rel=1e-12)
     assert row["n_events"] == response.n_events
 
 
@@ -174,7 +176,7 @@ class Counting:
 def test_max_points_then_resume_computes_only_missing_points(sdf_spec, serial_table, tmp_path, monkeypatch):
     path = tmp_path / "resume.csv"
     counter = Counting()
-    monkeypatch.setattr(sweep, "evaluate_point", counter)
+    monkeypatch.setattr(sweep.executors, "evaluate_point", counter)
     with ThreadPoolExecutor(max_workers=2) as pool:
         partial = sweep.run_sweep(sdf_spec, path, executor=pool, max_points=3)
         assert (partial.complete, partial.n_computed, len(partial.rows)) == (False, 3, 3)
@@ -193,14 +195,14 @@ def test_max_points_then_resume_computes_only_missing_points(sdf_spec, serial_ta
 
 def test_interrupted_sweep_keeps_finished_rows_and_drops_a_cut_row(sdf_spec, serial_table, tmp_path, monkeypatch):
     path = tmp_path / "killed.csv"
-    monkeypatch.setattr(sweep, "evaluate_point", Counting(fail_after=4))
+    monkeypatch.setattr(sweep.executors, "evaluate_point", Counting(fail_after=4))
     with pytest.raises(KeyboardInterrupt):
         sweep.run_sweep(sdf_spec, path, executor="serial")
     assert [int(row["point"]) for row in read_csv(path)] == [0, 1, 2, 3]
     with open(path, "a") as stream:  # a row cut short by a kill mid-write
         stream.write("4,0.8,0.4")
     counter = Counting()
-    monkeypatch.setattr(sweep, "evaluate_point", counter)
+    monkeypatch.setattr(sweep.executors, "evaluate_point", counter)
     final = sweep.run_sweep(sdf_spec, path, executor="serial")
     assert counter.points == [4, 5, 6, 7]
     assert without_wall_times(final) == without_wall_times(serial_table)
@@ -258,16 +260,17 @@ def test_a_failed_measurement_is_an_empty_cell_with_its_reason(sdf_spec, tmp_pat
 def test_two_dof_sweep_matches_verify_modal(tmp_path):
     model = examples.two_dof(0.1, (0.0, 4.0))  # both modes slip
     factors = (0.5, 1.0, 3.5)
-    spec = sweep.SweepSpec(model, t_end=400.0, slip_factors=factors, modes=(0, 1))
+    spec = sweep.SweepSpec(model, t_end=400.0, slip_factors=factors, modes=(1, 2))
     table = sweep.run_sweep(spec, tmp_path / "two.csv", executor="serial")
     assert table.complete and table.n_errors == 0 and table.mode_labels == ("mode1", "mode2")
     assert {"zeta_friction_measured.mode1", "zeta_measured.mode2", "b0_star.mode2.J1"} <= set(table.columns)
-    reference = optimize.verify_modal(model, "J1", 1, [0.1 * f for f in factors], 400.0, variant="physical")
+    reference = optimize.verify(model, "J1", [0.1 * f for f in factors], 400.0, "friction-damping-ratio", mode=2,
+                                method="physical")
     np.testing.assert_allclose(table.column("zeta_friction_predicted.mode2"), reference.predicted, rtol=1e-12)
     np.testing.assert_allclose(table.column("zeta_friction_measured.mode2"), reference.measured, rtol=1e-12)
     np.testing.assert_allclose(table.column("b0_star.mode2.J1"), reference.b0_star, rtol=1e-12)
     assert np.all(table.column("zeta_measured.mode1") > table.column("zeta_friction_measured.mode1"))
-    ax = table.plot(mode=1, quantity="zeta")
+    ax = table.plot(mode=2, quantity="zeta")
     assert len(ax.get_lines()) == 2 and "mode 2" in ax.get_ylabel()
 
 
@@ -287,7 +290,7 @@ def test_normal_loads_and_slip_forces_are_the_same_points_as_factors(sdf_spec, s
 def test_explicit_initial_displacements(tmp_path):
     model = examples.two_dof(0.1)
     releases = np.array([[1.0, 0.0], [-1.0, 4.0]])  # columns: (1, -1) and (0, 4)
-    spec = sweep.SweepSpec(model, 400.0, slip_factors=[1.0], initial_displacements=releases, modes=1)
+    spec = sweep.SweepSpec(model, 400.0, slip_factors=[1.0], initial_displacements=releases, modes=2)
     rows = [sweep.evaluate_point(spec, point) for point in range(spec.n_points)]
     assert [(row["initial_displacement.x1"], row["initial_displacement.x2"]) for row in rows] == [(1.0, -1.0), (0.0, 4.0)]
     assert all(row["amplitude_factor"] is None for row in rows)
@@ -309,7 +312,8 @@ def test_explicit_initial_displacements(tmp_path):
     ({"initial_displacements": [[1.0, 2.0], [3.0, 4.0]]}, "initial_displacements"),
     ({"joints": ["J9"]}, "joints"),
     ({"joints": []}, "joints"),
-    ({"modes": (1,)}, "modes"),
+    ({"modes": (2,)}, "modes"),
+    ({"modes": (0,)}, "modes"),
     ({"variant": "modal"}, "variant"),
     ({"method": "euler"}, "method"),
 ])
@@ -328,7 +332,7 @@ def test_bad_spec_types_and_model_dependent_fields():
     with pytest.raises(ValueError, match="`initial_displacements`"):
         sweep.SweepSpec(two, 10.0, slip_factors=[1.0], initial_displacements=[[0.0], [0.0]])
     with pytest.raises(ValueError, match="`modes`"):
-        sweep.SweepSpec(two, 10.0, slip_factors=[1.0], modes=(0, 2))
+        sweep.SweepSpec(two, 10.0, slip_factors=[1.0], modes=(1, 3))
     with pytest.raises(ValueError, match="`max_points`"):
         sweep.run_sweep(sweep.SweepSpec(two, 10.0, slip_factors=[1.0]), "x.csv", max_points=0)
     with pytest.raises(ValueError, match="`executor`"):
@@ -374,7 +378,7 @@ def run(capsys, *args):
 def test_cli_sweep_writes_table_and_plot(tmp_path, capsys):
     out, plot = tmp_path / "table.csv", tmp_path / "sweep.png"
     code, stdout, err = run(capsys, "sweep", SDF, "--slip-factors", "0.25", "4", "3", "--amplitudes", "0.5", "1",
-                            "--joints", "J1", "--mode", "0", "--t-end", "200", "--out", out, "--plot", plot,
+                            "--joints", "J1", "--mode", "1", "--t-end", "200", "--out", out, "--plot", plot,
                             "--workers", "1")
     assert code == 0, err
     rows = read_csv(out)
@@ -393,7 +397,8 @@ def test_cli_sweep_writes_table_and_plot(tmp_path, capsys):
     ["--slip-factors", "1", "4", "2.5"],
     ["--slip-factors", "1", "4"],
     ["--slip-factors", "1", "4", "3", "--joints", "J9"],
-    ["--slip-factors", "1", "4", "3", "--mode", "1"],
+    ["--slip-factors", "1", "4", "3", "--mode", "2"],
+    ["--slip-factors", "1", "4", "3", "--mode", "0"],
     ["--slip-factors", "1", "4", "3", "--workers", "0"],
     ["--slip-factors", "1", "4", "3", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
     ["--slip-factors", "1", "4", "3", "--amplitudes", "-1"],

@@ -51,3 +51,43 @@ def finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
         raise ValueError(f"`{name}` must contain only finite numbers")
     array.setflags(write=False)
     return array
+
+
+def method(name: str, value, registry: dict, what: str):
+    """A method object from a name in `registry` (default options) or a configured instance.
+
+    Raises ValueError for an unknown name and TypeError for anything else,
+    naming the argument `name` and listing the choices.
+    """
+    if isinstance(value, str):
+        if value not in registry:
+            raise ValueError(f"unknown `{name}` {value!r}; valid names are {sorted(registry)}")
+        return registry[value]()
+    if isinstance(value, tuple(registry.values())):
+        return value
+    raise TypeError(
+        f"`{name}` must be one of {sorted(registry)} or a configured {what} method object "
+        f"({', '.join(cls.__name__ for cls in registry.values())}), got {type(value).__name__}"
+    )
+
+
+def configure(name: str, registry: dict, options: dict, what: str, labels: dict | None = None):
+    """``registry[name](**options)`` with the options that are not None; ValueError names an option that does not apply.
+
+    For the command line: ``configure("rk4", simulate.METHODS, {"dt": 0.01, "n_modes": None}, "time integration",
+    labels={"dt": "--dt", "n_modes": "--n-modes"})``; `labels` says how to name an option in the message.
+    """
+    import dataclasses
+
+    if name not in registry:
+        raise ValueError(f"unknown {what} method {name!r}; valid names are {sorted(registry)}")
+    cls = registry[name]
+    allowed = {field.name for field in dataclasses.fields(cls) if field.init}
+    given = {key: value for key, value in options.items() if value is not None}
+    labels = labels or {}
+    for key in given:
+        if key not in allowed:
+            applies = sorted(label for label, cls_ in registry.items() if key in {f.name for f in dataclasses.fields(cls_)})
+            raise ValueError(f"`{labels.get(key, key)}` does not apply to method {name!r}"
+                             + (f" (only to {', '.join(applies)})" if applies else ""))
+    return cls(**given)

@@ -25,6 +25,7 @@ import numpy as np
 from jointdyn import examples
 from jointdyn.compare import compare
 from jointdyn.estimate import AmplitudeAveraging, HalfCycle
+from jointdyn.modes import stuck_eigenvalues, stuck_modes
 from jointdyn.simulate import RK4, simulate
 
 RK4_TOLERANCE = 1e-6
@@ -66,18 +67,14 @@ def extrema_error(reference, other, scale: float) -> float:
     return worst
 
 
-def stuck_period(model) -> float:
-    structure = model.structure
-    omega = np.sqrt(np.max(np.linalg.eigvals(np.linalg.solve(structure.mass, structure.stuck_stiffness())).real))
-    return float(2 * np.pi / omega)
+def shortest_stuck_period(model) -> float:
+    """Period of the highest all-stuck mode (time): the scale of RK4's step."""
+    return float(2 * np.pi / np.sqrt(stuck_eigenvalues(model.structure)[-1]))
 
 
 def first_mode(model) -> tuple[float, np.ndarray]:
     """Period (time) and mass-normalised shape, shape (n_dof, 1), of the lowest all-stuck mode."""
-    from jointdyn.estimate.modal import eigenmodes
-
-    structure = model.structure
-    values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, 1)
+    values, shapes = stuck_modes(model.structure, 1)
     return float(2 * np.pi / np.sqrt(values[0])), shapes
 
 
@@ -101,7 +98,7 @@ def interleaved_best(runs: dict, rounds: int = 3) -> dict:
 def rk4_at_tolerance(model, t_end, exact, tolerance=RK4_TOLERANCE, max_halvings=14):
     """Largest ``dt = T/2^k`` (T the shortest stuck period, k >= 4) meeting `tolerance`; returns (dt, error)."""
     scale = float(np.max(np.abs(model.initial_displacement)))
-    period = stuck_period(model)
+    period = shortest_stuck_period(model)
     for k in range(4, 4 + max_halvings):
         dt = period / 2**k
         error = extrema_error(exact, simulate(model, t_end, method=RK4(dt=dt)), scale)
@@ -160,13 +157,11 @@ def vectorised_aa_row(t_exact: float, case: str, n_points: int = 100_000) -> Row
 
 def two_dof_rows(t_end: float = 150.0, progress=None) -> list[Row]:
     """Fig. 6: exact vs RK4 at matched accuracy, modal AA vs exact."""
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging
-
     model = examples.two_dof(0.1, (0.0, 4.0))
     case = "2-DOF Fig. 6"
     exact = simulate(model, t_end)
     dt, error = rk4_at_tolerance(model, t_end, exact)
-    variants = {variant: ModalAmplitudeAveraging(variant=variant) for variant in ("appendix", "physical")}
+    variants = {variant: AmplitudeAveraging(variant=variant) for variant in ("appendix", "physical")}
     runs = {"exact": (lambda: simulate(model, t_end), 1), "rk4": (lambda: simulate(model, t_end, method=RK4(dt=dt)), 1)}
     for variant, method in variants.items():
         runs[variant] = (lambda method=method: method.estimate(model, t_end), 20)
@@ -177,7 +172,7 @@ def two_dof_rows(t_end: float = 150.0, progress=None) -> list[Row]:
                 f"exact {times['rk4'] / t_exact:.0f}x faster")]
     for variant, method in variants.items():
         comparison = compare(model, t_end, methods=(method,))
-        worst = max(row.envelope_error for row in comparison.rows if row.method.startswith("modal"))
+        worst = max(row.envelope_error for row in comparison.rows if row.method.startswith("amplitude-averaging"))
         rows.append(Row(case, f"modal AA ({variant})", times[variant], f"modal envelope err {worst:.1e} ||y0||",
                         f"{t_exact / times[variant]:.0f}x faster than exact"))
     if progress:
@@ -214,7 +209,6 @@ def format_table(rows: list[Row]) -> str:
 
 def truss_rows(progress=None) -> list[Row]:
     """The default truss: modal AA of the lowest 10 modes, reference integration of 20 first-mode periods."""
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging
     from jointdyn.simulate import StuckModal
 
     model = examples.truss()
@@ -224,7 +218,7 @@ def truss_rows(progress=None) -> list[Row]:
     t_end = 20 * period
     rows = []
     for variant in ("appendix", "physical"):
-        method = ModalAmplitudeAveraging(variant=variant, n_modes=10)
+        method = AmplitudeAveraging(variant=variant, n_modes=10)
         wall, est = best_time(lambda: method.estimate(model, t_end), repeat=1)
         rows.append(Row(case, f"modal AA {variant}, 10 modes", wall, f"{est.modes[0].iterations} iterations",
                         "", "< 2 s", "yes" if wall < 2.0 else "no"))

@@ -1,8 +1,9 @@
-"""The ``jointdyn`` command line: parse, call one library function, write results.
+"""The ``jointdyn`` command line: parse, call one library function, write its ``to_dict()``.
 
 Every failure caused by the input (bad model file, bad option) is one line
-on stderr and exit code 2; outputs are written only after the computation
-succeeded.
+on stderr and exit code 2; a numerical failure during the run is one line
+and exit code 1. Outputs are written only after the computation succeeded.
+Library modules are imported by the command that needs them.
 """
 
 from __future__ import annotations
@@ -13,7 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from jointdyn import io
+from jointdyn import _validate, io
+
+#: The optimiser's criteria (:data:`jointdyn.optimize.CRITERIA`, named here so that parsing needs no import).
+CRITERIA = ("average-damping", "range", "first-swing", "friction-damping-ratio", "average-damping-ratio",
+            "first-swing-damping-ratio")
+
+
+#: Flags of the library options they set, for messages.
+_FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,15 +56,24 @@ def _non_negative(text: str) -> float:
     return value
 
 
-def _default_t_end(model) -> float:
-    """30 periods of the lowest stuck mode."""
-    structure = model.structure
-    omega = np.sqrt(np.min(np.linalg.eigvals(np.linalg.solve(structure.mass, structure.stuck_stiffness())).real))
-    return float(30 * 2 * np.pi / omega)
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
 
 
-def _extrema_json(labels, extrema) -> dict:
-    return {label: e.as_pairs() for label, e in zip(labels, extrema)}
+def _dof_names(text: str, model) -> list[str]:
+    """``"a,b"`` -> ``["a", "b"]``, DOF names of `model`."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    known = model.structure.dof_names
+    unknown = [name for name in names if name not in known]
+    if unknown or not names:
+        raise ValueError(f"`--dofs` must list DOF names of the model (e.g. {known[0]!r}), got {text!r}")
+    return names
 
 
 def _save_figure(fig, path):
@@ -65,168 +83,6 @@ def _save_figure(fig, path):
     figures.save(fig, path)
 
 
-def cmd_simulate(args) -> int:
-    from jointdyn.simulate import RK4, StuckModal, simulate
-
-    model = io.load_model(args.model)
-    t_end = args.t_end or _default_t_end(model)
-    if args.dt and args.method == "exact":
-        raise ValueError("`--dt` applies to `--method rk4` or `stuck-modal` only")
-    if args.n_modes is not None and args.method != "stuck-modal":
-        raise ValueError("`--n-modes` applies to `--method stuck-modal` only")
-    if args.n_modes is not None and args.n_modes < 1:
-        raise ValueError(f"`--n-modes` must be at least 1, got {args.n_modes}")
-    method = args.method
-    if args.method == "rk4" and args.dt:
-        method = RK4(dt=args.dt)
-    elif args.method == "stuck-modal":
-        method = StuckModal(dt=args.dt or None, n_modes=args.n_modes)
-    modes = io.read_modes(args.modes, model) if args.modes else None
-    times = np.linspace(0.0, t_end, 2001) if args.plot else None
-    names = model.structure.dof_names
-    tracked = "all"
-    if args.dofs is not None:
-        tracked = [name.strip() for name in args.dofs.split(",") if name.strip()]
-        unknown = [name for name in tracked if name not in names]
-        if unknown or not tracked:
-            raise ValueError(f"`--dofs` must list DOF names of the model (e.g. {names[0]!r}), got {args.dofs!r}")
-    response = simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
-    kept = [(name, e) for name, e in zip(names, response.extrema) if e is not None]
-    payload = {
-        "method": response.method,
-        "dofs": list(names),
-        "extrema": _extrema_json([name for name, _ in kept], [e for _, e in kept]),
-        "rest_position": None if response.rest_position is None
-        else {name: float(x) for name, x in zip(names, response.rest_position)},
-        "n_events": response.n_events,
-        "energy": response.energy.as_dict(),
-        "wall_time_s": response.wall_time_s,
-    }
-    if response.modal_extrema is not None:
-        payload["modal_extrema"] = {str(i): e.as_pairs() for i, e in enumerate(response.modal_extrema)}
-    _print_summary(model, payload)
-    if args.plot:
-        from jointdyn.plot.response import new_axes
-
-        ax = new_axes(size=(8, 4))
-        for dof in range(model.structure.n_dof):
-            if response.extrema[dof] is not None:
-                response.plot(ax=ax, dof=dof)
-        ax.set_title(model.name)
-        _save_figure(ax.figure, args.plot)
-    if args.json:
-        io.write_json(args.json, payload)
-    return 0
-
-
-def _print_summary(model, payload):
-    energy = payload.get("energy")
-    line = f"{model.name or 'model'}: {payload['method']}"
-    if "extrema" in payload:
-        extrema = payload["extrema"]
-        if len(extrema) <= 6:
-            line += "; " + ", ".join(f"{k}: {len(v)} extrema" for k, v in extrema.items())
-        else:
-            line += f"; {len(extrema)} DOFs, {sum(len(v) for v in extrema.values())} extrema in all"
-    if energy:
-        residual = energy["initial"] - energy["remaining"] - energy["viscous"] - energy["friction"]
-        line += f"; energy residual {residual:.2e} of {energy['initial']:.4g}"
-    print(line)
-
-
-def cmd_estimate(args) -> int:
-    from jointdyn.estimate import AmplitudeAveraging, HalfCycle, estimate
-
-    model = io.load_model(args.model)
-    t_end = args.t_end or _default_t_end(model)
-    if args.n_modes is not None and args.n_modes < 1:
-        raise ValueError(f"`--n-modes` must be at least 1, got {args.n_modes}")
-    if args.modal_variant and args.method != "amplitude-averaging":
-        raise ValueError("`--modal-variant` applies to `--method amplitude-averaging` only")
-    if args.method == "half-cycle":
-        method = HalfCycle()
-    elif model.structure.n_dof > 1:
-        from jointdyn.estimate.modal import ModalAmplitudeAveraging
-
-        n_modes = args.n_modes if args.n_modes else (10 if model.structure.n_dof > 50 else None)
-        method = ModalAmplitudeAveraging(variant=args.modal_variant or "appendix", n_modes=n_modes)
-    else:
-        method = AmplitudeAveraging()
-    result = estimate(model, t_end, method=method)
-    payload = {"method": args.method, "extrema": _extrema_json(result.labels, result.extrema)}
-    if result.linearized is not None:
-        lin = result.linearized
-        payload.update({"stiffness": lin.stiffness, "damping": lin.damping, "omega": lin.omega, "zeta": lin.zeta,
-                        "B0_star": lin.b0_star})
-    if result.modes:
-        payload["modes"] = [io.mode_json(mode, model.structure) for mode in result.modes]
-    print(f"{model.name or 'model'}: {args.method}; " + ", ".join(
-        f"{label}: {len(e)} extrema" for label, e in zip(result.labels, result.extrema)))
-    if args.plot:
-        ax = result.plot()
-        ax.set_title(model.name)
-        _save_figure(ax.figure, args.plot)
-    if args.json:
-        io.write_json(args.json, payload)
-    return 0
-
-
-def cmd_optimize(args) -> int:
-    from jointdyn import optimize
-
-    model = io.load_model(args.model)
-    if args.criterion == "range" and not args.range:
-        raise ValueError("`--range A_low A_high` is required with `--criterion range`")
-    if args.range and args.criterion != "range":
-        raise ValueError("`--range` applies to `--criterion range` only")
-    if model.structure.n_dof > 1 or args.mode is not None or args.joints:
-        return _optimize_modal(args, model)
-    if not args.joint:
-        raise ValueError("`--joint NAME` is required")
-    if args.verify_points < 3:
-        raise ValueError(f"`--verify-points` must be at least 3, got {args.verify_points}")
-    result = optimize.optimize_joint(model, args.joint, args.criterion, amplitude_range=args.range)
-    payload = {"criterion": result.criterion, "joint": result.joint, "slip_force": result.slip_force,
-               "B0_star": result.b0_star, "objective": result.objective}
-    if result.normal_load is not None:
-        payload["normal_load"] = result.normal_load
-    print(f"{args.joint}: slip_force = {result.slip_force:.6g}, B0* = {result.b0_star:.5g}, "
-          f"{args.criterion} = {result.objective:.6g}")
-    if args.verify or args.plot:
-        forces = result.slip_force * np.geomspace(0.25, 4.0, args.verify_points)
-        t_end = args.t_end or 4 * _default_t_end(model)
-        verification = _with_progress(args.verify_points, "exact sweep", lambda step: optimize.verify(
-            model, args.joint, args.criterion, forces, t_end, amplitude_range=args.range, progress=step))
-        payload["verification"] = {
-            "slip_force": verification.slip_force.tolist(), "B0_star": verification.b0_star.tolist(),
-            "predicted": verification.predicted.tolist(), "measured": verification.measured.tolist(),
-            "best_slip_force_predicted": verification.best_predicted,
-            "best_slip_force_measured": verification.best_measured,
-        }
-        print(f"exact sweep: best slip_force = {verification.best_measured:.6g} "
-              f"(predicted {verification.best_predicted:.6g})")
-        if args.plot:
-            ax = verification.plot()
-            _save_figure(ax.figure, args.plot)
-    if args.json:
-        io.write_json(args.json, payload)
-    return 0
-
-
-def _optimize_modal(args, model) -> int:
-    from jointdyn import optimize
-
-    if not hasattr(optimize, "optimize_modal"):
-        raise ValueError("multi-DOF optimisation is not available in this version")
-    joints = args.joints or ([args.joint] if args.joint else [j.name for j in model.structure.joints])
-    result = optimize.optimize_modal(model, joints, mode=args.mode or 0, criterion=args.criterion)
-    payload = result.as_dict()
-    print(result.summary())
-    if args.json:
-        io.write_json(args.json, payload)
-    return 0
-
-
 def _with_progress(total, description, run):
     from tqdm import tqdm
 
@@ -234,19 +90,89 @@ def _with_progress(total, description, run):
         return run(bar.update)
 
 
+def cmd_simulate(args) -> int:
+    from jointdyn import simulate
+
+    model = io.load_model(args.model)
+    method = _validate.configure(args.method, simulate.METHODS, {"dt": args.dt, "n_modes": args.n_modes},
+                                 "time integration", labels=_FLAGS)
+    modes = io.read_modes(args.modes, model) if args.modes else None
+    tracked = "all" if args.dofs is None else _dof_names(args.dofs, model)
+    t_end, times = args.t_end, None
+    if args.plot:
+        from jointdyn.modes import default_t_end
+
+        t_end = t_end or default_t_end(model.structure)
+        times = np.linspace(0.0, t_end, 2001)
+    response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
+    print(response.summary(model.name))
+    if args.plot:
+        from jointdyn.plot.response import new_axes
+
+        ax = new_axes(size=(8, 4))
+        for dof, extrema in enumerate(response.extrema):
+            if extrema is not None:
+                response.plot(ax=ax, dof=dof)
+        ax.set_title(model.name)
+        _save_figure(ax.figure, args.plot)
+    if args.json:
+        io.write_json(args.json, response.to_dict())
+    return 0
+
+
+def cmd_estimate(args) -> int:
+    from jointdyn import estimate
+
+    model = io.load_model(args.model)
+    method = _validate.configure(args.method, estimate.METHODS,
+                                 {"variant": args.modal_variant, "n_modes": args.n_modes}, "estimate", labels=_FLAGS)
+    result = estimate.estimate(model, args.t_end, method=method)
+    print(result.summary(model.name))
+    if args.plot:
+        ax = result.plot()
+        ax.set_title(model.name)
+        _save_figure(ax.figure, args.plot)
+    if args.json:
+        io.write_json(args.json, result.to_dict())
+    return 0
+
+
+def cmd_optimize(args) -> int:
+    from jointdyn import optimize
+
+    if (args.criterion == "range") != (args.range is not None):
+        raise ValueError("`--range A_LOW A_HIGH` goes with `--criterion range`, and only with it")
+    model = io.load_model(args.model)
+    joints = args.joints or ([args.joint] if args.joint else None)
+    result = optimize.optimize(model, joints, args.criterion, mode=args.mode, amplitude_range=args.range)
+    payload = result.to_dict()
+    print(result.summary())
+    if args.verify or args.plot:
+        if len(result.joints) != 1:
+            raise ValueError("`--verify` sweeps one joint's slip force; name it with `--joint`")
+        verification = _with_progress(args.verify_points, "verification sweep", lambda step: optimize.verify(
+            result.model, result.joints[0], args.verify_points, args.t_end, args.criterion, mode=args.mode,
+            amplitude_range=args.range, progress=step))
+        payload["verification"] = verification.to_dict()
+        print(f"{verification.integrator} sweep: best slip_force = {verification.best_measured:.6g} "
+              f"(predicted {verification.best_predicted:.6g})")
+        if args.plot:
+            _save_figure(verification.plot().figure, args.plot)
+    if args.json:
+        io.write_json(args.json, payload)
+    return 0
+
+
 def cmd_compare(args) -> int:
     from jointdyn.compare import compare
 
     model = io.load_model(args.model)
-    t_end = args.t_end or _default_t_end(model)
-    comparison = compare(model, t_end)
+    comparison = compare(model, args.t_end)
     print(comparison.table())
-    payload = {"model": model.name, "t_end": t_end, "rows": [row.__dict__ for row in comparison.rows]}
     if args.plot:
-        ax = comparison.plot()
-        _save_figure(ax.figure, args.plot)
+        _save_figure(comparison.plot().figure, args.plot)
     if args.json:
-        io.write_json(args.json, payload)
+        io.write_json(args.json, comparison.to_dict())
     return 0
 
 
@@ -302,13 +228,8 @@ def cmd_sweep(args) -> int:
     grids = {kind: _log_grid(option[kind], values) for kind, values in grids.items() if values is not None}
     if args.scheduler and args.workers is not None:
         raise ValueError("give `--scheduler` or `--workers`, not both")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"`--workers` must be at least 1, got {args.workers}")
-    if args.max_points is not None and args.max_points < 1:
-        raise ValueError(f"`--max-points` must be at least 1, got {args.max_points}")
-    spec = sweep.SweepSpec(model=model, t_end=args.t_end or 4 * _default_t_end(model), **grids,
-                           amplitude_factors=args.amplitudes, joints=args.joints, modes=tuple(args.mode),
-                           variant=args.modal_variant, method=args.method)
+    spec = sweep.SweepSpec(model=model, t_end=args.t_end, **grids, amplitude_factors=args.amplitudes,
+                           joints=args.joints, modes=tuple(args.mode), variant=args.modal_variant, method=args.method)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", UserWarning)
         try:
@@ -337,12 +258,13 @@ def build_parser() -> argparse.ArgumentParser:
         if plot:
             p.add_argument("--plot", metavar="FILE", help="write a PNG figure")
 
+    default_span = "default: 30 periods of the lowest stuck mode"
     p = sub.add_parser("simulate", help="time integration (exact event-driven, RK4 or stuck-modal)")
     p.add_argument("model", help="model file (TOML)")
     p.add_argument("--method", choices=["exact", "rk4", "stuck-modal"], default="exact")
-    p.add_argument("--t-end", type=_positive, help="end time (default: 30 stuck periods)")
+    p.add_argument("--t-end", type=_positive, help=f"end time ({default_span})")
     p.add_argument("--dt", type=_positive, help="time step of rk4 or stuck-modal")
-    p.add_argument("--n-modes", type=int, metavar="N", help="stuck-modal: a reduced basis of the lowest N stuck modes "
+    p.add_argument("--n-modes", type=_positive_int, metavar="N", help="stuck-modal: a reduced basis of the lowest N stuck modes "
                    "plus the static joint responses (default: all modes; on a few hundred DOF and more, a reduced "
                    "basis is much faster)")
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
@@ -354,30 +276,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("estimate", help="Half-Cycle or Amplitude Averaging estimate")
     p.add_argument("model")
     p.add_argument("--method", choices=["half-cycle", "amplitude-averaging"], required=True)
-    p.add_argument("--t-end", type=_positive)
-    p.add_argument("--modal-variant", choices=["appendix", "physical"], help="multi-DOF AA variant")
-    p.add_argument("--n-modes", type=int, metavar="N",
-                   help="modes kept by the modal AA (default: all up to 50 DOF, else the lowest 10)")
+    p.add_argument("--t-end", type=_positive, help=f"end time ({default_span})")
+    p.add_argument("--modal-variant", choices=["physical", "appendix"],
+                   help="how the modes of a multi-DOF model are found (default: physical)")
+    p.add_argument("--n-modes", type=_positive_int, metavar="N", help="modes kept (default: all up to 50 DOF, else the lowest 10)")
     outputs(p)
     p.set_defaults(run=cmd_estimate)
 
     p = sub.add_parser("optimize", help="slip force / normal load that maximises damping")
     p.add_argument("model")
     p.add_argument("--joint", help="joint to tune")
-    p.add_argument("--joints", nargs="+", metavar="NAME", help="several joints to tune (multi-DOF)")
-    p.add_argument("--mode", type=int, help="mode to damp (0-based, lowest first; multi-DOF)")
-    p.add_argument("--criterion", required=True,
-                   choices=["average-damping", "average-damping-ratio", "first-swing", "range"])
-    p.add_argument("--range", nargs=2, type=_non_negative, metavar=("A_LOW", "A_HIGH"))
+    p.add_argument("--joints", nargs="+", metavar="NAME", help="several joints to tune (default: every joint)")
+    p.add_argument("--mode", type=int, default=1, help="mode to damp (1 = lowest, the default)")
+    p.add_argument("--criterion", required=True, choices=CRITERIA)
+    p.add_argument("--range", nargs=2, type=_non_negative, metavar=("A_LOW", "A_HIGH"),
+                   help="amplitude range of criterion `range` (in the mode's coordinate; length for one DOF)")
     p.add_argument("--verify", action="store_true", help="check by exact integration over a slip-force sweep")
     p.add_argument("--verify-points", type=int, default=25)
-    p.add_argument("--t-end", type=_positive, help="integration time per verification point")
+    p.add_argument("--t-end", type=_positive,
+                   help="integration time per verification point (default: 120 periods of the lowest stuck mode)")
     outputs(p)
     p.set_defaults(run=cmd_optimize)
 
     p = sub.add_parser("compare", help="exact, RK4, Half-Cycle and AA on one model")
     p.add_argument("model")
-    p.add_argument("--t-end", type=_positive)
+    p.add_argument("--t-end", type=_positive, help=f"end time ({default_span})")
     outputs(p)
     p.set_defaults(run=cmd_compare)
 
@@ -396,16 +319,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitudes", nargs="+", type=_positive, default=[1.0], metavar="FACTOR",
                    help="factors on the model's initial displacement (default: 1)")
     p.add_argument("--joints", nargs="+", metavar="NAME", help="joints to sweep together (default: all)")
-    p.add_argument("--mode", nargs="+", type=int, default=[0], metavar="I",
-                   help="modes to tabulate (0-based, lowest first; default 0); the plot shows the first")
-    p.add_argument("--t-end", type=_positive, help="integration time per point (default: 120 stuck periods)")
+    p.add_argument("--mode", nargs="+", type=int, default=[1], metavar="I",
+                   help="modes to tabulate (1 = lowest; default 1); the plot shows the first")
+    p.add_argument("--t-end", type=_positive,
+                   help="integration time per point (default: 120 periods of the lowest stuck mode)")
     p.add_argument("--modal-variant", choices=["physical", "appendix"], default="physical")
     p.add_argument("--method", choices=["exact", "rk4"], default="exact", help="integrator of the reference")
     p.add_argument("--out", required=True, metavar="FILE", help="table, .csv (or .parquet with pyarrow)")
     p.add_argument("--plot", metavar="FILE", help="write a PNG figure of the first mode")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster")
-    p.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores; 1: in this process)")
-    p.add_argument("--max-points", type=int, metavar="K", help="compute at most K missing points, then stop")
+    p.add_argument("--workers", type=_positive_int, metavar="N", help="local processes (default: all cores; 1: in this process)")
+    p.add_argument("--max-points", type=_positive_int, metavar="K", help="compute at most K missing points, then stop")
     p.set_defaults(run=cmd_sweep)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and a report")

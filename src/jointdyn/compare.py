@@ -23,89 +23,16 @@ so a weakly excited mode is not judged relative to its own tiny start.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from jointdyn import decay
+from jointdyn import _validate, decay
 from jointdyn.estimate import estimate
-from jointdyn.results import Extrema
+from jointdyn.modes import default_t_end, lowest_stuck_period
+from jointdyn.results import Comparison, Extrema, MethodError
 from jointdyn.simulate import simulate
 from jointdyn.structure import Model
 
 DEFAULT_METHODS = ("exact", "rk4", "half-cycle", "amplitude-averaging")
-
-
-@dataclass(frozen=True)
-class MethodError:
-    """Accuracy and cost of one method on one DOF or mode.
-
-    Attributes
-    ----------
-    method : str
-    label : str
-        DOF or mode compared.
-    n_compared : int
-        Number of swings compared by extremum pairing.
-    amplitude_error, amplitude_rms : float
-        Max and RMS of ``|a_k - a_k,exact| / scale`` (-).
-    time_error : float
-        Max ``|t_k - t_k,exact| / T`` (-).
-    envelope_error, envelope_rms : float
-        Max and RMS of ``|A(t_k) - a_k,exact| / scale`` (-).
-    wall_time_s : float
-        Wall time of the method (s).
-    speedup : float
-        ``wall_time(exact) / wall_time(method)`` (-).
-    """
-
-    method: str
-    label: str
-    n_compared: int
-    amplitude_error: float
-    amplitude_rms: float
-    time_error: float
-    envelope_error: float
-    envelope_rms: float
-    wall_time_s: float
-    speedup: float
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """Result of :func:`compare`.
-
-    Attributes
-    ----------
-    model : Model
-    t_end : float
-    rows : tuple of MethodError
-    results : dict
-        Method name -> its TimeResponse or DecayEstimate.
-    """
-
-    model: Model
-    t_end: float
-    rows: tuple
-    results: dict
-
-    def table(self) -> str:
-        """The rows as a fixed-width text table."""
-        head = (f"{'method':<40}{'label':<8}{'swings':>7}{'max amp err':>13}{'max t err':>11}"
-                f"{'max env err':>13}{'rms env err':>13}{'wall [s]':>11}{'speed-up':>10}")
-        lines = [head, "-" * len(head)]
-        for row in self.rows:
-            lines.append(
-                f"{row.method:<40}{row.label:<8}{row.n_compared:>7d}{row.amplitude_error:>13.3e}"
-                f"{row.time_error:>11.3e}{row.envelope_error:>13.3e}{row.envelope_rms:>13.3e}"
-                f"{row.wall_time_s:>11.3e}{row.speedup:>10.1f}"
-            )
-        return "\n".join(lines)
-
-    def plot(self, ax=None, row: int = 0):
-        from jointdyn.plot import figures
-
-        return figures.plot_comparison(self, ax=ax, row=row)
 
 
 def swing_errors(reference: Extrema, other: Extrema, initial: float, period: float, scale: float | None = None):
@@ -139,31 +66,22 @@ def _swing_envelope(extrema: Extrema, initial: float):
 
 
 def default_methods(model: Model) -> tuple:
-    """Exact, RK4, Half-Cycle and AA for a single DOF; exact, RK4, modal Half-Cycle and both modal AA variants otherwise."""
+    """Exact, RK4, Half-Cycle and AA; for several DOF, AA in both modal variants."""
     if model.structure.n_dof == 1:
         return DEFAULT_METHODS
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging
+    from jointdyn.estimate import AmplitudeAveraging
 
-    return ("exact", "rk4", "half-cycle", ModalAmplitudeAveraging(variant="appendix"),
-            ModalAmplitudeAveraging(variant="physical"))
-
-
-def method_key(method) -> str:
-    """Display name of a method: its registry name, plus the modal variant."""
-    if isinstance(method, str):
-        return method
-    variant = getattr(method, "variant", None)
-    return f"{method.name} ({variant})" if variant else method.name
+    return ("exact", "rk4", "half-cycle", AmplitudeAveraging(variant="appendix"), AmplitudeAveraging(variant="physical"))
 
 
-def compare(model: Model, t_end: float, methods=None) -> Comparison:
+def compare(model: Model, t_end: float | None = None, methods=None) -> Comparison:
     """Run `methods` on `model` up to `t_end` and measure each against the exact response.
 
     Parameters
     ----------
     model : Model
-    t_end : float
-        End time (time), > 0.
+    t_end : float or None
+        End time (time), > 0; None: the default span (:func:`jointdyn.modes.default_t_end`).
     methods : sequence or None
         Names or configured method objects of :mod:`jointdyn.simulate` and
         :mod:`jointdyn.estimate`; default :func:`default_methods`.
@@ -176,25 +94,27 @@ def compare(model: Model, t_end: float, methods=None) -> Comparison:
     from jointdyn import estimate as estimate_module
     from jointdyn import simulate as simulate_module
 
+    if not isinstance(model, Model):
+        raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
+    t_end = default_t_end(model.structure) if t_end is None else _validate.positive("t_end", t_end)
     methods = default_methods(model) if methods is None else tuple(methods)
     structure = model.structure
-    omega_stuck = float(np.sqrt(np.linalg.eigvals(np.linalg.solve(structure.mass, structure.stuck_stiffness())).real.min()))
-    period = 2.0 * np.pi / omega_stuck
+    period = lowest_stuck_period(structure)
     estimates, integrators = {}, []
     for method in methods:
-        name = method if isinstance(method, str) else getattr(method, "name", None)
-        if name in simulate_module.METHODS:
-            integrators.append(method)
-        elif name in estimate_module.METHODS:
-            estimates[method_key(method)] = estimate(model, t_end, method=method)
+        if _is_method(method, simulate_module.METHODS):
+            integrators.append(_validate.method("methods", method, simulate_module.METHODS, "time integration"))
+        elif _is_method(method, estimate_module.METHODS):
+            result = estimate(model, t_end, method=method)
+            estimates[result.key] = result
         else:
             known = sorted(simulate_module.METHODS) + sorted(estimate_module.METHODS)
             raise ValueError(f"`methods` entries must be one of {known} or their method objects, got {method!r}")
     modal = [result for result in estimates.values() if result.modes]
     shapes = np.column_stack([mode.shape for result in modal for mode in result.modes]) if modal else None
-    if "exact" not in [method_key(m) for m in integrators]:
-        integrators.insert(0, "exact")
-    results = {method_key(m): simulate(model, t_end, method=m, modes=shapes) for m in integrators}
+    if "exact" not in [m.name for m in integrators]:
+        integrators.insert(0, simulate_module.Exact())
+    results = {m.name: simulate(model, t_end, method=m, modes=shapes) for m in integrators}
     reference = results["exact"]
     rows = []
     x0 = model.initial_displacement
@@ -220,6 +140,10 @@ def compare(model: Model, t_end: float, methods=None) -> Comparison:
                                  result.envelope_time, result.envelope[i], result.wall_time_s, reference.wall_time_s))
     results.update(estimates)
     return Comparison(model=model, t_end=float(t_end), rows=tuple(rows), results=results)
+
+
+def _is_method(method, registry: dict) -> bool:
+    return method in registry if isinstance(method, str) else isinstance(method, tuple(registry.values()))
 
 
 def _row(key, label, ref, other, initial, scale, period, env_t, env, wall_time, reference_time) -> MethodError:

@@ -84,11 +84,8 @@ _TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices", 
 _DOF_KEYS = {"name", "mass"}
 _SPRING_KEYS = {"between", "stiffness"}
 _DAMPER_KEYS = {"between", "damping"}
-_JOINT_KEYS = {"name", "type", "between", "connection", "stiffness", "slip_force", "friction_coefficient",
-               "normal_load", "loops"}
 _INITIAL_KEYS = {"displacement"}
 _MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
-_JOINT_MODEL_KEYS = {"type", "stiffness", "slip_force", "friction_coefficient", "normal_load", "loops"}
 _TRUSS_SCALARS = {  # key -> must be positive (else non-negative)
     "side": True, "axial_rigidity": True, "fitting_mass": True, "zeta": True, "mass_per_length": False,
     "node_mass": False, "mass_proportional_damping": False, "stiffness_proportional_damping": False,
@@ -97,7 +94,6 @@ _TRUSS_KEYS = set(_TRUSS_SCALARS) | {"n_bays", "crossed_face_diagonals", "densit
                                      "initial"}
 _TRUSS_JOINTED_KEYS = {"kinds", "bays", "positions"}
 _TRUSS_INITIAL_KEYS = {"tip_load", "tip_displacement"}
-JOINT_TYPES = ("jenkins", "measured")
 
 
 def _unknown(where: str, table: dict, allowed: set) -> None:
@@ -182,13 +178,10 @@ def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
 
 
 def _joint(where: str, table: dict, dof_names: list, base: Path):
-    _unknown(where, table, _JOINT_KEYS)
+    _unknown(where, table, {"name", "between", "connection"} | _joint_model_keys())
     name = table.get("name")
     if not isinstance(name, str) or not name:
         raise ModelError(f"{where}: missing field `name` (a non-empty string)")
-    kind = table.get("type", "jenkins")
-    if kind not in JOINT_TYPES:
-        raise ModelError(f"{where}: `type` must be one of {list(JOINT_TYPES)}, got {kind!r}")
     if ("between" in table) == ("connection" in table):
         raise ModelError(f"{where}: give exactly one of `between` or `connection`")
     if "between" in table:
@@ -202,44 +195,63 @@ def _joint(where: str, table: dict, dof_names: list, base: Path):
     return _joint_model(where, table, name, base), vector
 
 
+def _jenkins_joint(where: str, table: dict, name: str, base: Path):
+    """``type = "jenkins"``: ``stiffness`` and ``slip_force`` (or ``friction_coefficient`` and ``normal_load``)."""
+    stiffness = _number(where, table, "stiffness")
+    has_slip = "slip_force" in table
+    has_load = "friction_coefficient" in table or "normal_load" in table
+    if has_slip and "normal_load" in table:
+        raise ModelError(f"{where}: give `slip_force` or `friction_coefficient` and `normal_load`, not both")
+    if has_slip:
+        mu = _number(where, table, "friction_coefficient", required=False)
+        return JenkinsJoint(name, stiffness, _number(where, table, "slip_force"), mu)
+    if has_load:
+        return JenkinsJoint.from_normal_load(name, stiffness, _number(where, table, "friction_coefficient"),
+                                             _number(where, table, "normal_load"))
+    raise ModelError(f"{where}: missing field `slip_force` (or `friction_coefficient` and `normal_load`)")
+
+
+def _measured_joint(where: str, table: dict, name: str, base: Path):
+    """``type = "measured"``: ``loops``, a CSV file of measured hysteresis loops (relative to the model file)."""
+    from jointdyn.joints import measured
+
+    loops = table.get("loops")
+    if not isinstance(loops, str):
+        raise ModelError(f"{where}: missing field `loops` (the CSV file of measured loops)")
+    path = (base / loops).resolve()
+    if not path.is_file():
+        raise ModelError(f"{where}: loops file {str(path)!r} does not exist")
+    try:
+        return measured.MeasuredJoint.from_loops(name, measured.read_loops_csv(path))
+    except (ValueError, TypeError) as error:
+        raise ModelError(f"{where}: {error}") from None
+
+
+#: Joint types of model files: ``type`` -> (reader, the keys it takes besides ``type``).
+#: A reader ``(where, table, name, base) -> Joint`` raises :class:`ModelError`; a new joint
+#: type is its module plus one entry here.
+JOINT_TYPES = {
+    "jenkins": (_jenkins_joint, {"stiffness", "slip_force", "friction_coefficient", "normal_load"}),
+    "measured": (_measured_joint, {"loops"}),
+}
+
+
+def _joint_model_keys() -> set:
+    """Every key a joint table may hold: ``type`` and the keys of every joint type."""
+    return {"type"}.union(*(keys for _, keys in JOINT_TYPES.values()))
+
+
 def _joint_model(where: str, table: dict, name: str, base: Path):
     """The joint described by `table` (``type`` and its parameters), called `name`."""
     kind = table.get("type", "jenkins")
     if kind not in JOINT_TYPES:
         raise ModelError(f"{where}: `type` must be one of {list(JOINT_TYPES)}, got {kind!r}")
-    if kind == "jenkins":
-        if "loops" in table:
-            raise ModelError(f"{where}: `loops` is only for type 'measured'")
-        stiffness = _number(where, table, "stiffness")
-        has_slip = "slip_force" in table
-        has_load = "friction_coefficient" in table or "normal_load" in table
-        if has_slip and "normal_load" in table:
-            raise ModelError(f"{where}: give `slip_force` or `friction_coefficient` and `normal_load`, not both")
-        if has_slip:
-            mu = _number(where, table, "friction_coefficient", required=False)
-            joint = JenkinsJoint(name, stiffness, _number(where, table, "slip_force"), mu)
-        elif has_load:
-            joint = JenkinsJoint.from_normal_load(name, stiffness, _number(where, table, "friction_coefficient"),
-                                                  _number(where, table, "normal_load"))
-        else:
-            raise ModelError(f"{where}: missing field `slip_force` (or `friction_coefficient` and `normal_load`)")
-    else:
-        from jointdyn.joints import measured
-
-        for key in ("stiffness", "slip_force", "normal_load", "friction_coefficient"):
-            if key in table:
-                raise ModelError(f"{where}: `{key}` does not apply to a measured joint (its loops define it)")
-        loops = table.get("loops")
-        if not isinstance(loops, str):
-            raise ModelError(f"{where}: missing field `loops` (the CSV file of measured loops)")
-        path = (base / loops).resolve()
-        if not path.is_file():
-            raise ModelError(f"{where}: loops file {str(path)!r} does not exist")
-        try:
-            joint = measured.MeasuredJoint.from_loops(name, measured.read_loops_csv(path))
-        except (ValueError, TypeError) as error:
-            raise ModelError(f"{where}: {error}") from None
-    return joint
+    reader, keys = JOINT_TYPES[kind]
+    for key in _joint_model_keys() - keys - {"type"}:
+        if key in table:
+            raise ModelError(f"{where}: `{key}` does not apply to a joint of type {kind!r} (its keys: "
+                             f"{', '.join(sorted(keys))})")
+    return reader(where, table, name, base)
 
 
 def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Model:
@@ -425,8 +437,8 @@ def _truss_jointed(where: str, value):
 def _truss_joints(where: str, table, base: Path):
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table with `type` and the joint's parameters")
-    _unknown(where, table, _JOINT_MODEL_KEYS | set(truss.MEMBER_KINDS))
-    own = {key: value for key, value in table.items() if key in _JOINT_MODEL_KEYS}
+    _unknown(where, table, _joint_model_keys() | set(truss.MEMBER_KINDS))
+    own = {key: value for key, value in table.items() if key in _joint_model_keys()}
     joint = _joint_model(where, own, "J", base)
     by_kind = {}
     for kind in truss.MEMBER_KINDS:
@@ -434,7 +446,7 @@ def _truss_joints(where: str, table, base: Path):
             sub_where = f"{where}.{kind}"
             if not isinstance(table[kind], dict):
                 raise ModelError(f"{sub_where}: must be a table with `type` and the joint's parameters")
-            _unknown(sub_where, table[kind], _JOINT_MODEL_KEYS)
+            _unknown(sub_where, table[kind], _joint_model_keys())
             by_kind[kind] = _joint_model(sub_where, table[kind], "J", base)
     return joint, by_kind
 
@@ -478,20 +490,9 @@ def atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-def mode_json(mode, structure: Structure) -> dict:
-    """A linearised mode as written by ``jointdyn estimate --json`` (``modes`` list entry)."""
-    return {
-        "omega": float(mode.omega),
-        "zeta": float(mode.zeta),
-        "shape": {name: float(value) for name, value in zip(structure.dof_names, mode.shape)},
-        "modal_initial_displacement": float(mode.modal_initial_displacement),
-        "B0_star": {name: float(value) for name, value in mode.b0_star.items()},
-        "iterations": int(mode.iterations),
-    }
-
-
 def read_modes(path, model: Model) -> np.ndarray:
-    """Mode shapes from a JSON file with a ``modes`` list (as :func:`mode_json` writes).
+    """Mode shapes from a JSON file with a ``modes`` list (as ``jointdyn estimate --json`` writes it,
+    :meth:`jointdyn.results.LinearizedMode.to_dict`).
 
     Returns
     -------

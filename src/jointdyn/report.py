@@ -88,16 +88,16 @@ def _figure_4(out: Path, sections: list, step):
         model = examples.single_dof(eps, b0=b0, slip_force=slip_force)
         response = simulate(model, t_end)
         responses[f"{label}: B0* = {b0_star:g}"] = (response, b0, slip_force / eps)
-        measured = optimize.measured_objective(model, response, "average-damping")
+        measured = optimize.measured("average-damping", model.structure, b0, response.extrema[0])
         rows.append((label, f"{slip_force:.4f}", f"{b0_star:.4g}", f"{jenkins.average_damping_star(b0_star):.4f}",
                      f"{measured:.4f}"))
         step()
     base = examples.single_dof(eps, b0=b0)
     forces = eps * b0 / np.geomspace(1.3, 20.0, 31)[::-1]
-    verification = optimize.verify(base, "J1", "average-damping", forces, t_end, progress=step)
+    verification = optimize.verify(base, "J1", forces, t_end, "average-damping", progress=step)
     figures.save(figures.figure_4(responses, verification), out / "figure_4.png")
     best_star_measured = eps * b0 / verification.best_measured
-    ratio = optimize.optimize_joint(base, "J1", "average-damping-ratio")
+    ratio = optimize.optimize(base, "J1", "average-damping-ratio")
     sections.append(
         "## Fig. 4: decay envelopes for three normal loads\n\n"
         f"Single DOF with eps = {eps:g} (`k = k_d = 0.5`, `c = 0.02`), `B0 = {b0:g}`; only the slip force "
@@ -108,7 +108,7 @@ def _figure_4(out: Path, sections: list, step):
         "`(2 m sigma - c) omega* / c_o`, `sigma = ln(B0/x_crit) / T`, `T` when the swing amplitude reaches "
         f"`x_crit`. Over a sweep of {len(forces)} slip forces the exact optimum is at `B0* = "
         f"{best_star_measured:.3f}` (AA: 3.1626). Maximising the averaged damping *ratio* instead gives "
-        f"`B0* = {ratio.b0_star:.3f}` for this `k/k_d = 1`, `c = 0.02`.")
+        f"`B0* = {ratio.b0_star['J1']:.3f}` for this `k/k_d = 1`, `c = 0.02`.")
 
 
 TWO_DOF_X0 = (0.0, 4.0)
@@ -137,16 +137,16 @@ def _modal_histories(model, estimates: dict, times):
 
 
 def _figures_6_to_8(out: Path, sections: list, step):
-    from jointdyn.estimate import estimate
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging
+    from jointdyn.estimate import AmplitudeAveraging, estimate
     from jointdyn.plot import figures
     from jointdyn.simulate import simulate
 
     times = np.linspace(0.0, TWO_DOF_T_END, 4001)
-    variants = {name: ModalAmplitudeAveraging(variant=name) for name in ("appendix", "physical")}
+    variants = {name: AmplitudeAveraging(variant=name) for name in ("appendix", "physical")}
     figure_8_cases = {"mode 1": {}, "mode 2": {}}
-    optimum_2 = optimize.optimize_modal(examples.two_dof(0.1, TWO_DOF_X0), ["J1"], mode=1)
-    optimum_1 = optimize.optimize_modal(examples.two_dof(0.1, TWO_DOF_X0), ["J1"], mode=0)
+    criterion = "friction-damping-ratio"
+    optimum_2 = optimize.optimize(examples.two_dof(0.1, TWO_DOF_X0), "J1", criterion, mode=2)
+    optimum_1 = optimize.optimize(examples.two_dof(0.1, TWO_DOF_X0), "J1", criterion, mode=1)
     mode_rows = []
     for number, slip_force in ((6, 0.1), (7, 0.35)):
         model = examples.two_dof(slip_force, TWO_DOF_X0)
@@ -176,7 +176,7 @@ def _figures_6_to_8(out: Path, sections: list, step):
         step()
     figures.save(figures.figure_8(figure_8_cases), out / "figure_8.png")
     forces = optimum_2.slip_forces[0] * np.geomspace(0.4, 2.5, 15)
-    check = optimize.verify_modal(examples.two_dof(0.1, TWO_DOF_X0), "J1", 1, forces, TWO_DOF_T_END)
+    check = optimize.verify(examples.two_dof(0.1, TWO_DOF_X0), "J1", forces, TWO_DOF_T_END, criterion, mode=2)
     step()
     sections.append(
         "## Figs. 6-8: the two-DOF system, modal Amplitude Averaging\n\n"
@@ -185,7 +185,7 @@ def _figures_6_to_8(out: Path, sections: list, step):
         "(released from a quasi-static push). With it, at `muN = 0.1` both modes slip and neither is "
         "optimally damped (Fig. 6); the modal AA optimum of mode 2's friction damping ratio is at "
         f"`muN = {optimum_2.slip_forces[0]:.3f}`, close to the paper's 0.35 (Fig. 7), because the optimum puts "
-        f"mode 2's `B0*` at {optimum_2.b0_star_after[1]['J1']:.2f} and `B0*` of mode 2 is "
+        f"mode 2's `B0*` at {optimum_2.b0_star['J1']:.2f} and `B0*` of mode 2 is "
         "`|phi_2 y_20| k_d / muN`, so the optimal `muN` is proportional to the mode-2 content of `x0`: "
         "`x0 = (0, 4)` gives `|y_20| = 3.4`, the amplitude scale of the paper's Figs. 6-7.\n\n"
         "![Fig. 6](figure_6.png)\n\n![Fig. 7](figure_7.png)\n\n"
@@ -217,7 +217,7 @@ def _modal_accuracy(sections: list, step):
         exact = next(row for row in comparison.rows if row.method == "exact")
         rk4 = next(row for row in comparison.rows if row.method == "rk4")
         better = min(summary, key=lambda v: summary[v][1])
-        physical = comparison.results["modal-amplitude-averaging (physical)"]
+        physical = comparison.results["amplitude-averaging (physical)"]
         slipping = [mode.label for mode in physical.modes if max(mode.b0_star.values()) > 1.0]
         wins[better] += 1
         rows.append((name, ", ".join(slipping) or "none", f"{summary['appendix'][0]:.3f}", f"{summary['appendix'][1]:.4f}",
@@ -278,7 +278,8 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
     """
     from tqdm import tqdm
 
-    from jointdyn.estimate.modal import ModalAmplitudeAveraging, eigenmodes
+    from jointdyn.estimate import AmplitudeAveraging
+    from jointdyn.modes import stuck_modes
     from jointdyn.plot import figures
     from jointdyn.simulate import simulate
     from jointdyn.truss import build_truss
@@ -288,7 +289,7 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
     truss = build_truss()
     model = truss.model
     structure = model.structure
-    values, shapes = eigenmodes(structure.stuck_stiffness(), structure.mass, TRUSS_MODES)
+    values, shapes = stuck_modes(structure, TRUSS_MODES)
     frequencies = np.sqrt(values) / (2 * np.pi)
     figures.save(figures.figure_truss_modes(truss, frequencies, shapes), out / "truss_modes.png")
     period = 1.0 / frequencies[0]
@@ -308,7 +309,7 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
     with tqdm(total=steps, desc="truss demo", disable=not progress, file=sys.stderr, leave=False) as bar:
         estimates, aa_times = {}, {}
         for variant in ("appendix", "physical"):
-            method = ModalAmplitudeAveraging(variant=variant, n_modes=TRUSS_MODES)
+            method = AmplitudeAveraging(variant=variant, n_modes=TRUSS_MODES)
             start = time.perf_counter()
             estimates[variant] = method.estimate(model, t_end)
             aa_times[variant] = time.perf_counter() - start
@@ -349,12 +350,12 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
             "sit in series with load-carrying longerons, so `K_o` misses part of the load path and its "
             "shapes and frequencies are wrong; the physical variant puts the linearised joints back where "
             "they are.")
-        optimum = optimize.optimize_modal(model, [j.name for j in structure.joints], mode=0, shared=True,
-                                          variant=ModalAmplitudeAveraging(variant="physical", n_modes=TRUSS_MODES))
+        physical = AmplitudeAveraging(variant="physical", n_modes=TRUSS_MODES)
+        optimum = optimize.optimize(model, [[j.name for j in structure.joints]], "friction-damping-ratio", mode=1,
+                                    method=physical)
         bar.update()
         factor = float(optimum.slip_forces[0] / optimum.slip_forces_before[0])
         check_rows = []
-        physical = ModalAmplitudeAveraging(variant="physical", n_modes=TRUSS_MODES)
         candidates = sorted({float(optimum.slip_forces[0]) * f for f in (0.25, 0.5, 1.0, 2.0)}
                             | {float(optimum.slip_forces_before[0])})
         for slip_force in candidates:

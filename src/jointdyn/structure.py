@@ -19,6 +19,51 @@ from jointdyn import _validate
 from jointdyn.joints.base import Joint
 
 
+@dataclass(frozen=True)
+class JointElements:
+    """Every joint's force law as Jenkins elements, stacked: what the time integrators solve.
+
+    Each joint with a force law (:meth:`jointdyn.joints.base.Joint.elements`)
+    contributes its elements; all elements of a joint share its connection
+    vector.
+
+    Attributes
+    ----------
+    stiffness : ndarray, shape (n_elements,)
+        Element spring stiffness ``k_e`` (force/length).
+    slip_force : ndarray, shape (n_elements,)
+        Element slip force ``F_e`` (force).
+    connections : ndarray, shape (n_elements, n_dof)
+        Row ``b_e``, the connection vector of the element's joint.
+    joint : ndarray of int, shape (n_elements,)
+        Index of the element's joint in ``structure.joints``.
+    """
+
+    stiffness: np.ndarray
+    slip_force: np.ndarray
+    connections: np.ndarray
+    joint: np.ndarray
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.stiffness)
+
+    def forces(self, displacement, sliders):
+        """Element forces ``k_e (b_e @ x - y_e)`` (force), no return mapping."""
+        return self.stiffness * (self.connections @ displacement - sliders)
+
+    def release(self, displacement) -> np.ndarray:
+        """Slider positions after a quasi-static push from rest to `displacement` (length).
+
+        The push follows the straight path ``s * x0``, ``0 <= s <= 1``
+        (NOTES.md §1): each element's stretch grows monotonically to
+        ``e = b @ x0``, so its slider ends at ``sign(e) max(|e| - x_crit, 0)``.
+        """
+        stretch = self.connections @ np.asarray(displacement, dtype=float)
+        x_crit = self.slip_force / self.stiffness
+        return np.sign(stretch) * np.maximum(np.abs(stretch) - x_crit, 0.0)
+
+
 def _check_square(name: str, matrix: np.ndarray, n: int) -> None:
     if matrix.shape != (n, n):
         raise ValueError(f"`{name}` must be a {n} x {n} matrix, got shape {matrix.shape}")
@@ -166,13 +211,34 @@ class Structure:
         k = np.array([joint.stuck_stiffness for joint in self.joints])
         return self.stiffness + (b.T * k) @ b
 
+    def joint_elements(self) -> JointElements:
+        """The joints' force laws as stacked Jenkins elements (:class:`JointElements`).
+
+        Raises
+        ------
+        TypeError
+            If a joint has no force law (a measured joint is known only by
+            its describing function), naming it.
+        """
+        stiffness, slip_force, rows, owner = [], [], [], []
+        for index, (joint, row) in enumerate(zip(self.joints, self.connections)):
+            elements = joint.elements()
+            if elements is None:
+                raise TypeError(f"time integration needs a force law; joint {joint.name!r} "
+                                f"({type(joint).__name__}) has only a describing function")
+            stiffness.append(elements.stiffness)
+            slip_force.append(elements.slip_force)
+            rows.append(np.broadcast_to(row, (elements.n_elements, self.n_dof)))
+            owner.append(np.full(elements.n_elements, index))
+        if not stiffness:
+            return JointElements(np.zeros(0), np.zeros(0), np.zeros((0, self.n_dof)), np.zeros(0, dtype=int))
+        return JointElements(np.concatenate(stiffness), np.concatenate(slip_force), np.vstack(rows),
+                             np.concatenate(owner))
+
     def release_sliders(self, displacement) -> np.ndarray:
         """Slider positions after a quasi-static push from rest to `displacement`.
 
-        The push follows the straight path ``s * x0``, ``0 <= s <= 1``
-        (NOTES.md §1): each joint's stretch grows monotonically to
-        ``e = b @ x0``, so its slider ends at ``sign(e) max(|e| - x_crit, 0)``.
-        Only for joints with a slider (``x_crit``).
+        :meth:`JointElements.release` of :meth:`joint_elements`.
 
         Parameters
         ----------
@@ -181,13 +247,11 @@ class Structure:
 
         Returns
         -------
-        ndarray, shape (n_joints,)
-            Slider positions (length).
+        ndarray, shape (n_elements,)
+            Slider positions (length), one per Jenkins element (one per
+            joint for Jenkins joints).
         """
-        x0 = np.asarray(displacement, dtype=float)
-        stretch = self.connections @ x0
-        x_crit = np.array([joint.x_crit for joint in self.joints])
-        return np.sign(stretch) * np.maximum(np.abs(stretch) - x_crit, 0.0)
+        return self.joint_elements().release(displacement)
 
 
 @dataclass(frozen=True)

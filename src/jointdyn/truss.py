@@ -382,11 +382,11 @@ class Truss:
     tip_load : ndarray, shape (2,)
         Total transverse tip force ``(F_y, F_z)`` at release (force); the
         spec's `tip_load`, or the force found for its `tip_displacement`.
-    sliders : ndarray, shape (n_joints,)
+    sliders : ndarray, shape (n_elements,)
         Slider positions at release from the exact push (length); they
         equal ``model.structure.release_sliders(model.initial_displacement)``
         unless a joint unloaded during the push (then a warning was given).
-    slip_onset : ndarray, shape (n_joints,)
+    slip_onset : ndarray, shape (n_elements,)
         Fraction of the release tip load at which each joint first slipped
         (-); ``inf`` for joints that did not slip.
     """
@@ -595,11 +595,11 @@ def _push(structure: Structure, load: np.ndarray, tip_row: np.ndarray | None, ta
     form, so the push is exact to round-off; a singular ``K_t`` (a mechanism)
     means the load exceeds the truss's collapse load.
     """
-    joints = structure.joints
-    b = structure.connections
-    k = np.array([joint.stiffness for joint in joints])
-    slip = np.array([joint.slip_force for joint in joints])
-    n_joints = len(joints)
+    elements = structure.joint_elements()
+    b = elements.connections
+    k = elements.stiffness
+    slip = elements.slip_force
+    n_joints = elements.n_elements
     x = np.zeros(structure.n_dof)
     sliders = np.zeros(n_joints)
     forces = np.zeros(n_joints)
@@ -741,13 +741,14 @@ def build_truss(spec: TrussSpec | None = None) -> Truss:
         direction = displacement / target
         tip_row = direction @ tip
     load = tip.T @ direction  # the total force `direction` shared by the four tip nodes
-    if all(isinstance(joint, JenkinsJoint) for joint in joints):
+    if all(joint.elements() is not None for joint in joints):
         x0, sliders, onset, lam = _push(structure, load, tip_row, target)
-        convention = structure.release_sliders(x0)
-        scale = max((joint.x_crit for joint in joints), default=1.0)
+        elements = structure.joint_elements()
+        convention = elements.release(x0)
+        scale = float(np.max(elements.slip_force / elements.stiffness, initial=1.0))
         differ = np.abs(convention - sliders) > 1e-9 * scale
         if np.any(differ):
-            names = [joint.name for joint, d in zip(joints, differ) if d]
+            names = list(dict.fromkeys(joints[j].name for j in elements.joint[differ]))
             warnings.warn(f"joints {', '.join(names[:5])} unloaded during the push, so the straight-path release "
                           f"convention gives other sliders than the push; the release state is then not in static "
                           f"equilibrium", stacklevel=2)

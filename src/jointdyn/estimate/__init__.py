@@ -1,23 +1,28 @@
-"""Approximate methods: Half-Cycle, Amplitude Averaging and its modal form.
+"""Approximate methods: Half-Cycle and Amplitude Averaging, for any number of DOF.
 
 ``estimate(model, t_end, method)`` returns a :class:`~jointdyn.results.DecayEstimate`
 whose extrema compare one to one with those of
-:func:`jointdyn.simulate.simulate`.
+:func:`jointdyn.simulate.simulate`. A single-DOF model is the one-mode
+case: its rows are its DOF; a multi-DOF model's rows are its modes, found
+by the modal linearisation (:class:`~jointdyn.estimate.modal.ModalLinearization`)
+whose options every method takes.
 """
 
 from __future__ import annotations
 
 from jointdyn import _validate
-from jointdyn.estimate.averaging import AmplitudeAveraging, linearize
+from jointdyn.modes import default_t_end
+from jointdyn.estimate.amplitude_averaging import AmplitudeAveraging, modal_response, reconstruct
+from jointdyn.estimate.averaging import linearize
 from jointdyn.estimate.half_cycle import HalfCycle, instantaneous_properties
-from jointdyn.estimate.modal import ModalAmplitudeAveraging
+from jointdyn.estimate.modal import ModalIterationError, ModalLinearization
 from jointdyn.results import DecayEstimate
 from jointdyn.structure import Model
 
+#: Method names and their classes (default options).
 METHODS = {
     "half-cycle": HalfCycle,
     "amplitude-averaging": AmplitudeAveraging,
-    "modal-amplitude-averaging": ModalAmplitudeAveraging,
 }
 
 __all__ = [
@@ -25,38 +30,29 @@ __all__ = [
     "METHODS",
     "HalfCycle",
     "AmplitudeAveraging",
-    "ModalAmplitudeAveraging",
+    "ModalLinearization",
+    "ModalIterationError",
     "linearize",
     "instantaneous_properties",
+    "modal_response",
+    "reconstruct",
 ]
 
 
-def resolve_method(method, registry: dict, what: str):
-    """A method object from a name in `registry` or a configured instance."""
-    if isinstance(method, str):
-        if method not in registry:
-            raise ValueError(f"`method` must be one of {sorted(registry)}, got {method!r}")
-        return registry[method]()
-    if isinstance(method, tuple(registry.values())):
-        return method
-    raise TypeError(f"`method` must be a {what} method name or object, got {type(method).__name__}")
-
-
-def estimate(model: Model, t_end: float, method="amplitude-averaging") -> DecayEstimate:
+def estimate(model: Model, t_end: float | None = None, method="amplitude-averaging") -> DecayEstimate:
     """Predict the free decay of `model` up to `t_end` with an approximate method.
 
     Parameters
     ----------
     model : Model
-    t_end : float
-        End time (time), > 0.
+    t_end : float or None
+        End time (time), > 0; None: the default span
+        (:func:`jointdyn.modes.default_t_end`).
     method : str or method object
-        ``"half-cycle"``, ``"amplitude-averaging"``,
-        ``"modal-amplitude-averaging"``, or a configured :class:`HalfCycle` /
-        :class:`AmplitudeAveraging` / :class:`ModalAmplitudeAveraging`.
-        For a structure with more than one DOF, Amplitude Averaging (by name
-        or object) means the modal method with its default variant, keeping
-        the object's `frequency` and `n_envelope`.
+        ``"half-cycle"``, ``"amplitude-averaging"`` (default), or a
+        configured :class:`HalfCycle` / :class:`AmplitudeAveraging`, e.g.
+        ``AmplitudeAveraging(variant="appendix", n_modes=10)``. The same
+        method runs on any number of DOF (see the module docstring).
 
     Returns
     -------
@@ -64,8 +60,6 @@ def estimate(model: Model, t_end: float, method="amplitude-averaging") -> DecayE
     """
     if not isinstance(model, Model):
         raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
-    t_end = _validate.positive("t_end", t_end)
-    solver = resolve_method(method, METHODS, "estimate")
-    if isinstance(solver, AmplitudeAveraging) and model.structure.n_dof > 1:
-        solver = ModalAmplitudeAveraging(frequency=solver.frequency, n_envelope=solver.n_envelope)
+    t_end = default_t_end(model.structure) if t_end is None else _validate.positive("t_end", t_end)
+    solver = _validate.method("method", method, METHODS, "estimate")
     return solver.estimate(model, t_end)

@@ -17,10 +17,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from jointdyn.estimate import _decay
-from jointdyn.joints import jenkins
 from jointdyn.structure import Structure
 
 
@@ -69,15 +66,13 @@ class SingleDof(NamedTuple):
     def exactly_stuck_limit(self) -> float:
         """Displacement amplitude up to which :meth:`joint_terms` gives the stuck system (length).
 
-        A Jenkins joint is a linear spring of its stiffness, dissipating
-        nothing, up to the stretch amplitude ``x_crit`` (closed form), so with
-        Jenkins joints only this is :meth:`linear_limit`. Other joints are
-        linear below their linear limit only to within their model (a
-        measured joint interpolates its stiffness there): then it is 0.
+        ``min_j exact_linear_limit_j / beta_j``
+        (:attr:`jointdyn.joints.base.Joint.exact_linear_limit`): a Jenkins
+        joint is exactly a linear spring up to ``x_crit`` (closed form); a
+        measured joint is linear below its linear limit only to within its
+        interpolation, so its limit is 0.
         """
-        if all(isinstance(joint, jenkins.JenkinsJoint) for joint, _ in self.joints):
-            return self.linear_limit()
-        return 0.0
+        return min((joint.exact_linear_limit / beta for joint, beta in self.joints), default=math.inf)
 
     def joint_terms(self, amplitude: float) -> tuple[float, float]:
         """``(sum beta^2 F_c/A, sum beta^2 (-F_s/A))`` at displacement amplitude `amplitude` (length).
@@ -114,16 +109,14 @@ class SingleDof(NamedTuple):
     def mean_joint_terms(self, lower: float, upper: float) -> tuple[float, float]:
         """Means of :meth:`joint_terms` over displacement amplitudes ``[lower, upper]`` (length).
 
-        Closed form for Jenkins joints (:func:`jointdyn.joints.jenkins.mean_coefficients`),
-        composite Gauss-Legendre quadrature (:func:`_mean_by_quadrature`) for any other joint.
+        Each joint's :meth:`~jointdyn.joints.base.Joint.mean_coefficients` over
+        its stretch range (closed form for Jenkins joints, quadrature of the
+        describing function otherwise).
         """
         stiffness = 0.0
         dissipation = 0.0
         for joint, beta in self.joints:
-            if isinstance(joint, jenkins.JenkinsJoint):
-                k_mean, d_mean = jenkins.mean_coefficients(joint, beta * lower, beta * upper)
-            else:
-                k_mean, d_mean = _mean_by_quadrature(joint, beta * lower, beta * upper)
+            k_mean, d_mean = joint.mean_coefficients(beta * lower, beta * upper)
             stiffness += beta**2 * k_mean
             dissipation += beta**2 * d_mean
         return stiffness, dissipation
@@ -142,50 +135,6 @@ def joint_terms(structure: Structure, amplitude: float) -> tuple[float, float]:
 def mean_joint_terms(structure: Structure, lower: float, upper: float) -> tuple[float, float]:
     """:meth:`SingleDof.mean_joint_terms` of `structure` over ``[lower, upper]``."""
     return SingleDof.of(structure).mean_joint_terms(lower, upper)
-
-
-_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(16)
-_GRADING_LEVELS = 20
-
-
-def _quadrature_mesh(lower: float, upper: float, breakpoints) -> tuple[np.ndarray, np.ndarray]:
-    """Nodes and weights of a composite 16-point Gauss-Legendre rule on ``[lower, upper]``.
-
-    Intervals end at every breakpoint inside the range; each interval that
-    starts or ends at a breakpoint (where the describing function has a
-    kink, e.g. ``(B - x_crit)^1.5`` at the slip onset) is graded
-    geometrically towards it (ratio 2, 20 levels), which keeps the rule
-    accurate to about 1e-12 relative for such algebraic end behaviour.
-    """
-    points = sorted({lower, upper, *[p for p in breakpoints if lower < p < upper]})
-    fractions = 0.5 ** np.arange(_GRADING_LEVELS, 0, -1)  # 2^-20 ... 1/2
-    edges = np.unique(np.concatenate([
-        np.concatenate([[a, b], a + (b - a) * fractions, b - (b - a) * fractions])
-        for a, b in zip(points[:-1], points[1:])
-    ]))
-    left, right = edges[:-1], edges[1:]
-    half = 0.5 * (right - left)
-    nodes = (0.5 * (left + right))[:, None] + half[:, None] * _GAUSS_NODES[None, :]
-    weights = half[:, None] * _GAUSS_WEIGHTS[None, :]
-    return nodes.ravel(), weights.ravel()
-
-
-def _mean_by_quadrature(joint, lower: float, upper: float) -> tuple[float, float]:
-    """Means of ``F_c(A)/A`` and ``-F_s(A)/A`` over ``[lower, upper]`` for any joint.
-
-    One vectorised call of ``joint.fourier_coefficients`` on a composite
-    Gauss-Legendre mesh (:func:`_quadrature_mesh`) with breakpoints at the
-    joint's linear limit and at its measured amplitudes, if it has them.
-    """
-    breakpoints = [joint.linear_limit]
-    table = getattr(joint, "amplitudes", None)
-    if table is not None:
-        breakpoints += list(np.asarray(table, dtype=float) * getattr(joint, "load_scale", 1.0))
-    nodes, weights = _quadrature_mesh(lower, upper, breakpoints)
-    nodes = np.maximum(nodes, np.finfo(float).tiny)
-    f_c, f_s = joint.fourier_coefficients(nodes)
-    width = upper - lower
-    return float(weights @ (np.asarray(f_c) / nodes)) / width, float(weights @ (-np.asarray(f_s) / nodes)) / width
 
 
 def stuck_stiffness(structure: Structure) -> float:

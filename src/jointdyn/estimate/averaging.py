@@ -1,4 +1,7 @@
-"""The Amplitude Averaging (AA) method for a single-DOF structure (paper, Eqs. 16-27).
+"""Amplitude Averaging of a single-DOF structure: the equivalent constant system (paper, Eqs. 16-27).
+
+The method that uses it, for any number of DOF, is
+:class:`~jointdyn.estimate.amplitude_averaging.AmplitudeAveraging`.
 
 The instantaneous joint stiffness ``F_c/B`` and dissipation term ``-F_s/B``
 are averaged over the nonlinear amplitude range ``[B_lin, B0]``
@@ -20,33 +23,21 @@ Eq. 27 as corrected in NOTES.md).
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass
 
 import numpy as np
 from scipy import integrate
 
 from jointdyn import _validate
 from jointdyn.estimate import _decay, _single_dof
-from jointdyn.results import DecayEstimate, Extrema, LinearizedSystem
-from jointdyn.structure import Model, Structure
+from jointdyn.joints.base import b0_star as _joint_b0_star
+from jointdyn.results import LinearizedSystem
+from jointdyn.structure import Structure
 
 FREQUENCIES = ("averaged", "instantaneous")
 
 
-def b0_star(structure: Structure, amplitude: float) -> dict:
-    """Joint name -> ``B0* = |beta| B0 / linear_limit`` for displacement amplitude `amplitude`.
-
-    inf for a joint whose linear limit is 0 (it dissipates at any amplitude).
-    """
-    return _b0_star(_single_dof.SingleDof.of(structure), amplitude)
-
-
 def _b0_star(sdf: _single_dof.SingleDof, amplitude: float) -> dict:
-    return {
-        joint.name: beta * amplitude / joint.linear_limit if joint.linear_limit > 0 else math.inf
-        for joint, beta in sdf.joints
-    }
+    return {joint.name: _joint_b0_star(joint, beta * amplitude) for joint, beta in sdf.joints}
 
 
 def linearize(structure: Structure, amplitude: float, lower: float | None = None, frequency: str = "averaged") -> LinearizedSystem:
@@ -116,51 +107,6 @@ def _linearize(sdf: _single_dof.SingleDof, amplitude: float, lower: float | None
         b0_star=_b0_star(sdf, amplitude),
         amplitude_range=(float(lower), float(amplitude)),
     )
-
-
-@dataclass(frozen=True)
-class AmplitudeAveraging:
-    """Amplitude Averaging options.
-
-    Parameters
-    ----------
-    frequency : {"averaged", "instantaneous"}
-        See :func:`linearize`.
-    n_envelope : int
-        Points of the returned envelope.
-    """
-
-    frequency: str = "averaged"
-    n_envelope: int = 400
-    name = "amplitude-averaging"
-
-    def __post_init__(self):
-        if self.frequency not in FREQUENCIES:
-            raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {self.frequency!r}")
-
-    def estimate(self, model: Model, t_end: float) -> DecayEstimate:
-        structure = model.structure
-        _single_dof.require_single_dof(structure, self.name)
-        start = time.perf_counter()
-        x0 = float(model.initial_displacement[0])
-        sdf = _single_dof.SingleDof.of(structure)
-        linear = _linearize(sdf, abs(x0), None, self.frequency)
-        b_lin = linear.amplitude_range[0]  # min(B_lin, |x0|): where the averaged decay hands over
-        stuck = sdf.instantaneous_properties(0.0)
-        times, values, envelope_time, envelope = decay_with_handover(
-            x0, b_lin, linear.zeta * linear.omega, _decay.damped_frequency(linear.omega, linear.zeta),
-            stuck["zeta"] * stuck["omega_n"], stuck["omega_d"], t_end, self.n_envelope,
-        )
-        return DecayEstimate(
-            method=self.name,
-            labels=structure.dof_names,
-            t_end=float(t_end),
-            extrema=(Extrema(times, values),),
-            envelope_time=envelope_time,
-            envelope=envelope[np.newaxis, :],
-            linearized=linear,
-            wall_time_s=time.perf_counter() - start,
-        )
 
 
 def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t_end, n_envelope):

@@ -17,7 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from jointdyn import _validate
 from jointdyn.estimate import _decay, _single_dof
+from jointdyn.estimate.modal import ModalLinearization
+from jointdyn.modes import modal_structure
 from jointdyn.results import DecayEstimate, Extrema
 from jointdyn.structure import Model
 
@@ -76,30 +79,41 @@ def _half_cycle_extrema(structure, x0: float, t_end: float, max_extrema: int):
     return np.concatenate((times, more_times)), np.concatenate((values, more_values))
 
 
-@dataclass(frozen=True)
-class HalfCycle:
-    """Half-Cycle method options.
+@dataclass(frozen=True, kw_only=True)
+class HalfCycle(ModalLinearization):
+    """Half-Cycle method options (method ``"half-cycle"``).
 
     Parameters
     ----------
     max_extrema : int
-        Safety limit on the number of predicted extrema.
-    modal_variant : {"appendix", "physical"}
-        For a multi-DOF structure, which modal linearisation supplies the
-        mode shapes (:class:`~jointdyn.estimate.modal.ModalAmplitudeAveraging`);
-        the Half-Cycle steps then run on each modal single-DOF system
-        (unit modal mass, ``k_i = u_i^T K u_i``, ``c_i = u_i^T C u_i``, joints
-        with factors ``phi_ij``) from ``y_i0``.
+        Safety limit on the number of predicted extrema, >= 1.
+    variant, tolerance, cluster_tolerance, max_iterations, frequency, n_modes
+        For a multi-DOF structure, how the modal linearisation that supplies
+        the mode shapes is found
+        (:class:`~jointdyn.estimate.modal.ModalLinearization`, default
+        ``variant="physical"``); the Half-Cycle steps then run on each modal
+        single-DOF system (unit modal mass, ``k_i = u_i^T K u_i``,
+        ``c_i = u_i^T C u_i``, joints with factors ``phi_ij``) from
+        ``y_i0``. All keyword-only.
     """
 
     max_extrema: int = 1_000_000
-    modal_variant: str = "appendix"
     name = "half-cycle"
 
+    def __post_init__(self):
+        super().__post_init__()
+        value = self.max_extrema
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"`max_extrema` must be an integer >= 1, got {value!r}")
+
     def estimate(self, model: Model, t_end: float) -> DecayEstimate:
+        """Predicted extrema and envelope up to `t_end` (time); rows as :class:`~jointdyn.estimate.AmplitudeAveraging`."""
+        if not isinstance(model, Model):
+            raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
+        t_end = _validate.positive("t_end", t_end)
         structure = model.structure
         if structure.n_dof > 1:
-            return self._modal_estimate(model, t_end)
+            return self._modal(model, t_end)
         start = time.perf_counter()
         x0 = float(model.initial_displacement[0])
         times, values = _half_cycle_extrema(structure, x0, t_end, self.max_extrema)
@@ -112,14 +126,13 @@ class HalfCycle:
             extrema=(Extrema(times, values),),
             envelope_time=envelope_time,
             envelope=envelope,
+            dof_names=structure.dof_names,
             wall_time_s=time.perf_counter() - start,
         )
 
-    def _modal_estimate(self, model: Model, t_end: float) -> DecayEstimate:
-        from jointdyn.estimate.modal import ModalAmplitudeAveraging, modal_structure
-
+    def _modal(self, model: Model, t_end: float) -> DecayEstimate:
         start = time.perf_counter()
-        modes = ModalAmplitudeAveraging(variant=self.modal_variant).linearize(model.structure, model.initial_displacement)
+        modes = self.modes(model.structure, model.initial_displacement)
         extrema, polylines = [], []
         for mode in modes:
             y0 = float(mode.modal_initial_displacement)
@@ -137,5 +150,7 @@ class HalfCycle:
             envelope_time=envelope_time,
             envelope=envelope,
             modes=modes,
+            dof_names=model.structure.dof_names,
+            variant=self.variant,
             wall_time_s=time.perf_counter() - start,
         )

@@ -1,4 +1,9 @@
-"""Modal Amplitude Averaging for multi-DOF structures (paper, MDF section and Appendix).
+"""Modal linearisation of multi-DOF structures (paper, MDF section and Appendix).
+
+Shared by the modal Amplitude Averaging and Half-Cycle estimates and by the
+optimiser: :class:`ModalLinearization` holds the options and finds the
+converged modes (:meth:`ModalLinearization.mode_shapes`,
+:meth:`ModalLinearization.modes`).
 
 The structure ``M x'' + C x' + K_o x = -sum_j b_j f_j`` is split into modes of
 a linear(ised) stiffness ``K``. With mass-normalised shapes ``u_i``
@@ -34,7 +39,7 @@ Two ways to find the modes (``variant``):
     gap, 3e-3 by default) form one cluster whose basis is aligned with the
     release (:func:`align_repeated`); without that the fixed point of a
     structure with many nearly repeated local modes is unstable (see
-    :class:`ModalAmplitudeAveraging`, Notes).
+    :class:`ModalLinearization`, Notes).
 
 Both start from the modes of ``K_(0) = K_o`` (Appendix, step 2). A pass
 builds ``K_(n)`` from the modes of ``K_(n-1)`` and is converged when no
@@ -61,14 +66,11 @@ Limitations, stated rather than hidden:
   re-sorts crossing ``lambda_i + k_q,i``, the modes are compared by index
   and the iteration may fail to settle (the built-in truss with 280 modes
   does; with ``n_modes=10`` it converges in 2 passes).
-- An overdamped averaged mode has no slipping extremum;
-  :func:`~jointdyn.estimate.averaging.decay_with_handover` then restarts the
-  stuck decay at the handover time from the handover amplitude.
 """
 
 from __future__ import annotations
 
-import time
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,14 +78,17 @@ from scipy import linalg
 
 from jointdyn import _validate
 from jointdyn.estimate import _decay, _single_dof
-from jointdyn.estimate.averaging import FREQUENCIES, decay_with_handover, linearize
-from jointdyn.results import DecayEstimate, Extrema, LinearizedMode, LinearizedSystem
-from jointdyn.structure import Model, Structure
+from jointdyn.joints.base import b0_star
+from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, fix_signs, modal_release,
+                            modal_structure, participation)
+from jointdyn.estimate.averaging import FREQUENCIES, linearize
+from jointdyn.results import LinearizedMode
+from jointdyn.structure import Structure
 
 VARIANTS = ("appendix", "physical")
 
-# |phi_ij| below this fraction of |b_j| |u_i| counts as no participation (round-off of a zero)
-_PARTICIPATION_CUTOFF = 1e-12
+#: Default of :attr:`ModalLinearization.cluster_tolerance` (physical variant).
+CLUSTER_TOLERANCE = 3e-3
 
 
 class ModalIterationError(RuntimeError):
@@ -102,141 +107,6 @@ class ModalIterationError(RuntimeError):
         super().__init__(message)
         self.iterations = iterations
         self.change = change
-
-
-def _fix_signs(shapes: np.ndarray) -> np.ndarray:
-    """Flip each column so its largest-magnitude entry is positive.
-
-    Among entries equal in magnitude up to round-off (e.g. ``[1, -1]/sqrt 2``)
-    the first one decides, so the choice does not flicker between passes.
-    """
-    shapes = np.array(shapes, dtype=float)
-    for column in shapes.T:
-        magnitude = np.abs(column)
-        lead = int(np.argmax(magnitude >= (1.0 - 1e-8) * magnitude.max()))
-        if column[lead] < 0.0:
-            column *= -1.0
-    return shapes
-
-
-def eigenmodes(stiffness: np.ndarray, mass: np.ndarray, n_modes: int | None = None):
-    """Lowest eigenpairs of ``K u = lambda M u``, mass-normalised and sign-fixed.
-
-    Parameters
-    ----------
-    stiffness, mass : ndarray, shape (n_dof, n_dof)
-        Symmetric stiffness (force/length) and positive definite mass (mass).
-    n_modes : int or None
-        How many of the lowest modes; None for all.
-
-    Returns
-    -------
-    eigenvalues : ndarray, shape (n_modes,)
-        ``omega^2`` (1/time^2), increasing.
-    shapes : ndarray, shape (n_dof, n_modes)
-        ``U`` with ``U^T M U = I``, each column's largest entry positive.
-    """
-    n = mass.shape[0]
-    count = n if n_modes is None else n_modes
-    stiffness = 0.5 * (stiffness + stiffness.T)
-    eigenvalues, shapes = linalg.eigh(stiffness, mass, subset_by_index=[0, count - 1])
-    return eigenvalues, _fix_signs(shapes)
-
-
-#: Eigenvalues closer than this (relative) form one repeated-frequency cluster.
-DEGENERACY_TOLERANCE = 1e-6
-
-#: Default of :attr:`ModalAmplitudeAveraging.cluster_tolerance` (physical variant).
-CLUSTER_TOLERANCE = 3e-3
-
-
-def clusters(eigenvalues: np.ndarray, tolerance: float = DEGENERACY_TOLERANCE) -> list[tuple[int, int]]:
-    """Index ranges ``(start, stop)`` of (nearly) repeated eigenvalues.
-
-    Walking up the increasing `eigenvalues`, an eigenvalue joins the cluster
-    of the first one of the cluster, ``eigenvalues[start]``, while
-    ``|lambda - lambda_start| <= tolerance |lambda|`` (relative gap, -); so a
-    cluster's spread is below `tolerance` whatever the spacing inside it.
-    """
-    n = len(eigenvalues)
-    ranges = []
-    start = 0
-    while start < n:
-        stop = start + 1
-        while stop < n and abs(eigenvalues[stop] - eigenvalues[start]) <= tolerance * max(
-                abs(eigenvalues[stop]), np.finfo(float).tiny):
-            stop += 1
-        ranges.append((start, stop))
-        start = stop
-    return ranges
-
-
-def align_repeated(eigenvalues: np.ndarray, shapes: np.ndarray, mass: np.ndarray, x0: np.ndarray,
-                   tolerance: float = DEGENERACY_TOLERANCE) -> np.ndarray:
-    """Choose the basis of each repeated-frequency cluster by the release.
-
-    Within a cluster of (nearly) equal eigenvalues (:func:`clusters` with
-    relative gap `tolerance`, by default :data:`DEGENERACY_TOLERANCE`, e.g.
-    the two bending directions of a symmetric truss) any rotation of the
-    shapes is an eigenbasis, and the modal decoupling would depend on that
-    arbitrary choice. The first shape of the cluster is put along the
-    release's component in the cluster, ``Q Q^T M x0`` (so the others are
-    not excited: ``y_i0 = 0``), the rest completed orthonormally (in ``M``)
-    by a QR factorisation; signs fixed as in :func:`eigenmodes`. Clusters
-    the release does not excite are left as they are. The result depends on
-    the cluster only through its subspace ``span(Q)`` and on `x0`, except
-    for the unexcited shapes.
-    """
-    shapes = np.array(shapes, dtype=float)
-    for start, stop in clusters(eigenvalues, tolerance):
-        if stop - start > 1:
-            block = shapes[:, start:stop]
-            coefficients = block.T @ mass @ x0
-            norm = np.linalg.norm(coefficients)
-            if norm > 0.0:
-                basis = np.column_stack([coefficients / norm, np.eye(stop - start)])
-                rotation, _ = np.linalg.qr(basis)
-                rotation = rotation[:, : stop - start]
-                if rotation[:, 0] @ coefficients < 0:
-                    rotation[:, 0] *= -1.0
-                shapes[:, start:stop] = block @ rotation
-    return _fix_signs(shapes)
-
-
-def participation(structure: Structure, shapes: np.ndarray) -> np.ndarray:
-    """``phi_ij = b_j @ u_i``, shape (n_joints, n_modes); round-off zeros set to 0."""
-    b = structure.connections
-    phi = b @ shapes
-    scale = np.linalg.norm(b, axis=1)[:, None] * np.linalg.norm(shapes, axis=0)[None, :]
-    phi[np.abs(phi) <= _PARTICIPATION_CUTOFF * scale] = 0.0
-    return phi
-
-
-def modal_structure(structure: Structure, shape: np.ndarray, name: str = "") -> Structure:
-    """The modal SDF of mode `shape` (unit modal mass).
-
-    ``k_i = u^T K_o u`` (joints excluded), ``c_i = u^T C u``, and every joint
-    with ``phi_ij != 0`` connected with factor ``phi_ij``.
-
-    Parameters
-    ----------
-    structure : Structure
-    shape : ndarray, shape (n_dof,)
-        Mass-normalised mode shape.
-    name : str
-    """
-    shape = np.asarray(shape, dtype=float)
-    phi = participation(structure, shape[:, None])[:, 0]
-    keep = [j for j in range(structure.n_joints) if phi[j] != 0.0]
-    return Structure(
-        mass=[[1.0]],
-        stiffness=[[max(float(shape @ structure.stiffness @ shape), 0.0)]],
-        damping=[[max(float(shape @ structure.damping @ shape), 0.0)]],
-        joints=tuple(structure.joints[j] for j in keep),
-        connections=phi[keep].reshape(len(keep), 1),
-        dof_names=("y",),
-        name=name,
-    )
 
 
 def _unit_structures(structure: Structure) -> list[_single_dof.SingleDof]:
@@ -355,164 +225,30 @@ def _change(old_values, old_shapes, new_values, new_shapes, mass, tolerance: flo
     return float(max(frequency, shape))
 
 
-def _history(a, v, omega_n, zeta, t):
-    """Displacement and velocity of ``y'' + 2 zeta omega_n y' + omega_n^2 y = 0``, ``y(0)=a, y'(0)=v``."""
-    sigma = zeta * omega_n
-    if zeta < 1.0:
-        wd = omega_n * np.sqrt(1.0 - zeta**2)
-        b = (v + sigma * a) / wd
-        decay = np.exp(-sigma * t)
-        cos, sin = np.cos(wd * t), np.sin(wd * t)
-        y = decay * (a * cos + b * sin)
-        dy = decay * ((b * wd - sigma * a) * cos - (a * wd + sigma * b) * sin)
-    elif zeta == 1.0:
-        decay = np.exp(-omega_n * t)
-        b = v + omega_n * a
-        y = decay * (a + b * t)
-        dy = decay * (b - omega_n * (a + b * t))
-    else:
-        root = omega_n * np.sqrt(zeta**2 - 1.0)
-        r1, r2 = -sigma + root, -sigma - root
-        c1 = (v - r2 * a) / (r1 - r2)
-        c2 = a - c1
-        y = c1 * np.exp(r1 * t) + c2 * np.exp(r2 * t)
-        dy = c1 * r1 * np.exp(r1 * t) + c2 * r2 * np.exp(r2 * t)
-    return y, dy
+#: Structures up to this many DOF keep every mode by default (``n_modes="auto"``); larger ones the lowest
+#: :data:`AUTO_MODES`.
+AUTO_ALL_MODES_LIMIT = 50
+
+#: Modes kept by default (``n_modes="auto"``) on structures of more than :data:`AUTO_ALL_MODES_LIMIT` DOF.
+AUTO_MODES = 10
 
 
-def _rates(system: LinearizedSystem) -> tuple[float, float]:
-    """``(sigma, omega_d)`` of a linearised unit-mass system."""
-    return system.zeta * system.omega, _decay.damped_frequency(system.omega, system.zeta)
+@dataclass(frozen=True, kw_only=True)
+class ModalLinearization:
+    """How the modes of a multi-DOF structure are found: the options the modal methods share.
 
-
-def _handover_time(amplitude: float, b_lin: float, sigma: float) -> float:
-    # same rule as decay_with_handover
-    if amplitude > b_lin and sigma > 0.0:
-        return float(np.log(amplitude / b_lin) / sigma)
-    return 0.0 if amplitude <= b_lin else np.inf
-
-
-def _mode_envelope(mode: LinearizedMode, times: np.ndarray) -> np.ndarray:
-    amplitude = abs(mode.modal_initial_displacement)
-    b_lin = min(mode.handover_amplitude, amplitude)
-    sigma, _ = _rates(mode.linearized)
-    sigma_stuck, _ = _rates(mode.stuck)
-    t_handover = _handover_time(amplitude, b_lin, sigma)
-    envelope = np.empty_like(times)
-    slipping = times <= t_handover
-    envelope[slipping] = amplitude * np.exp(-sigma * times[slipping])
-    envelope[~slipping] = b_lin * np.exp(-sigma_stuck * (times[~slipping] - t_handover))
-    return envelope
-
-
-def _mode_history(mode: LinearizedMode, times: np.ndarray) -> np.ndarray:
-    """Modal coordinate ``y_i(t)`` that passes through the predicted extrema.
-
-    Same convention as :func:`~jointdyn.estimate.averaging.decay_with_handover`:
-    the averaged system runs from ``y_i0`` (at rest) up to its last extremum
-    ``t_last`` before the handover time ``t_h`` (envelope = handover
-    amplitude ``b_lin``); from ``t_last`` the stuck system runs, released at
-    rest from ``sign * b_lin * exp(-sigma_stuck (t_last - t_h))``, the value
-    the stuck envelope extrapolates to there. The curve therefore jumps
-    slightly at ``t_last``. Without any slipping extremum (overdamped
-    averaged system) the stuck system takes over at ``t_h`` with continuous
-    displacement and velocity (:func:`decay_with_handover` restarts at
-    ``t = 0`` in that case; see the module docstring).
-    """
-    y0 = mode.modal_initial_displacement
-    lin, stuck = mode.linearized, mode.stuck
-    amplitude = abs(y0)
-    b_lin = min(mode.handover_amplitude, amplitude)
-    sigma, omega_d = _rates(lin)
-    sigma_stuck, _ = _rates(stuck)
-    t_handover = _handover_time(amplitude, b_lin, sigma)
-    if not np.isfinite(t_handover):
-        return _history(y0, 0.0, lin.omega, lin.zeta, times)[0]
-    extremum_times, extremum_values = _decay.linear_extrema(0.0, y0, sigma, omega_d, t_handover)
-    if len(extremum_times):
-        t_last = float(extremum_times[-1])
-        start = np.sign(extremum_values[-1]) * b_lin * np.exp(-sigma_stuck * (t_last - t_handover))
-        velocity = 0.0
-    else:
-        t_last = t_handover
-        start, velocity = (float(value) for value in _history(y0, 0.0, lin.omega, lin.zeta, np.array(t_handover)))
-    history = np.empty_like(times)
-    slipping = times <= t_last
-    history[slipping] = _history(y0, 0.0, lin.omega, lin.zeta, times[slipping])[0]
-    history[~slipping] = _history(start, velocity, stuck.omega, stuck.zeta, times[~slipping] - t_last)[0]
-    return history
-
-
-def _check_times(times) -> np.ndarray:
-    times = np.asarray(times, dtype=float)
-    if times.ndim != 1 or not np.all(np.isfinite(times)) or np.any(times < 0.0):
-        raise ValueError("`times` must be a 1-D array of finite, non-negative times")
-    return times
-
-
-def _check_modal(estimate: DecayEstimate) -> tuple:
-    if not isinstance(estimate, DecayEstimate):
-        raise TypeError(f"`estimate` must be a DecayEstimate, got {type(estimate).__name__}")
-    if not estimate.modes or not all(isinstance(mode, LinearizedMode) for mode in estimate.modes):
-        raise ValueError("`estimate` must come from the modal method (its `modes` hold LinearizedMode)")
-    return estimate.modes
-
-
-def modal_response(estimate: DecayEstimate, times) -> np.ndarray:
-    """Predicted modal coordinates ``y_i(t)``.
-
-    Each mode is a linear damped oscillator released from ``y_i0`` at rest
-    with its averaged parameters (``omega``, ``zeta``) until the joints stick,
-    then with its stuck parameters (``stuck.omega``, ``stuck.zeta``). The
-    switch follows the convention of the predicted extrema, so the history
-    passes through every one of them (it restarts at the last slipping
-    extremum, with a small jump there).
+    :class:`~jointdyn.estimate.amplitude_averaging.AmplitudeAveraging` and
+    :class:`~jointdyn.estimate.half_cycle.HalfCycle` take these options; a
+    single-DOF structure has one mode and ignores them.
 
     Parameters
     ----------
-    estimate : DecayEstimate
-        From :class:`ModalAmplitudeAveraging`.
-    times : array_like, shape (n_times,)
-        Times (time), >= 0.
-
-    Returns
-    -------
-    ndarray, shape (n_modes, n_times)
-        Modal coordinates (length * sqrt(mass)).
-    """
-    modes = _check_modal(estimate)
-    times = _check_times(times)
-    return np.array([_mode_history(mode, times) for mode in modes]).reshape(len(modes), times.size)
-
-
-def reconstruct(estimate: DecayEstimate, times) -> np.ndarray:
-    """Predicted physical displacements ``x(t) = sum_i u_i y_i(t)`` (paper, Eq. A3).
-
-    Parameters
-    ----------
-    estimate : DecayEstimate
-        From :class:`ModalAmplitudeAveraging`.
-    times : array_like, shape (n_times,)
-        Times (time), >= 0.
-
-    Returns
-    -------
-    ndarray, shape (n_dof, n_times)
-        Displacements (length). With all modes kept, ``x(0) = x0``.
-    """
-    modes = _check_modal(estimate)
-    shapes = np.column_stack([mode.shape for mode in modes])
-    return shapes @ modal_response(estimate, times)
-
-
-@dataclass(frozen=True)
-class ModalAmplitudeAveraging:
-    """Modal Amplitude Averaging options.
-
-    Parameters
-    ----------
-    variant : {"appendix", "physical"}
-        How the modes are found (see the module docstring).
+    variant : {"physical", "appendix"}
+        How the modes are found (see the module docstring). ``"physical"``
+        (default) puts the linearised joints back where they are; the
+        paper's ``"appendix"`` keeps the modes of the structure without its
+        joints, which is wrong when joints carry load in series with members
+        (a stuck frequency 33% too high on a 4-bay mast).
     tolerance : float
         Convergence: largest relative change of a frequency and largest
         change of a shape in one pass (-), > 0. A shape's change is the sine
@@ -523,26 +259,27 @@ class ModalAmplitudeAveraging:
         ``"physical"`` variant only: modes whose eigenvalues differ by less
         than this (relative, -) form one cluster, in ``(0, 1)``. Each
         cluster's basis is aligned with the release
-        (:func:`align_repeated`), so the cluster acts as one excited mode
-        carrying the release's component in it and the cluster's other modes
-        are not excited. The ``"appendix"`` variant keeps the modes of
-        ``K_o`` and groups only repeated eigenvalues
-        (:data:`DEGENERACY_TOLERANCE`). See Notes.
+        (:func:`~jointdyn.modes.align_repeated`), so the cluster acts as one
+        excited mode carrying the release's component in it and the
+        cluster's other modes are not excited. The ``"appendix"`` variant
+        keeps the modes of ``K_o`` and groups only repeated eigenvalues
+        (:data:`~jointdyn.modes.DEGENERACY_TOLERANCE`). See Notes.
     max_iterations : int
         Passes allowed, >= 1; more raises :class:`ModalIterationError`.
     frequency : {"averaged", "instantaneous"}
-        Passed to :func:`~jointdyn.estimate.averaging.linearize` for each mode.
-    n_modes : int or None
+        How each mode's averaged friction damping is made a damping
+        coefficient (:func:`~jointdyn.estimate.averaging.linearize`).
+    n_modes : int, None or "auto"
         Keep the lowest `n_modes` modes (the iteration then uses only them);
-        None keeps all.
-    n_envelope : int
-        Points of the returned envelope, >= 2.
+        None keeps all; ``"auto"`` (default) keeps all up to
+        :data:`AUTO_ALL_MODES_LIMIT` DOF and the lowest :data:`AUTO_MODES`
+        above.
 
     Notes
     -----
     Why ``"physical"`` groups close modes (`cluster_tolerance`, default
     :data:`CLUSTER_TOLERANCE` = 3e-3) and not only repeated ones
-    (:data:`DEGENERACY_TOLERANCE` = 1e-6). The fixed-point map
+    (:data:`~jointdyn.modes.DEGENERACY_TOLERANCE` = 1e-6). The fixed-point map
     ``kbar -> kbar(modes of K_o + sum_j kbar_j b_j b_j^T)`` averages each
     joint per mode, so it depends on the individual shapes, not only on the
     subspace of a group of close modes. Two modes a relative gap ``g``
@@ -576,14 +313,12 @@ class ModalAmplitudeAveraging:
     moves the threshold off it.
     """
 
-    variant: str = "appendix"
+    variant: str = "physical"
     tolerance: float = 1e-10
     cluster_tolerance: float = CLUSTER_TOLERANCE
     max_iterations: int = 200
     frequency: str = "averaged"
-    n_modes: int | None = None
-    n_envelope: int = 400
-    name = "modal-amplitude-averaging"
+    n_modes: int | str | None = "auto"
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -597,20 +332,31 @@ class ModalAmplitudeAveraging:
             raise ValueError("`cluster_tolerance` applies to the 'physical' variant only (the appendix "
                              "variant groups repeated eigenvalues only)")
         object.__setattr__(self, "cluster_tolerance", cluster_tolerance)
-        for label, value, least in (("max_iterations", self.max_iterations, 1), ("n_envelope", self.n_envelope, 2)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-                raise ValueError(f"`{label}` must be an integer >= {least}, got {value!r}")
+        value = self.max_iterations
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValueError(f"`max_iterations` must be an integer >= 1, got {value!r}")
         if self.frequency not in FREQUENCIES:
             raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {self.frequency!r}")
-        if self.n_modes is not None and (
+        if self.n_modes is not None and self.n_modes != "auto" and (
             isinstance(self.n_modes, bool) or not isinstance(self.n_modes, (int, np.integer)) or self.n_modes < 1
         ):
-            raise ValueError(f"`n_modes` must be None or an integer >= 1, got {self.n_modes!r}")
+            raise ValueError(f"`n_modes` must be None, 'auto' or an integer >= 1, got {self.n_modes!r}")
 
-    def _mode_count(self, structure: Structure) -> int:
-        if self.n_modes is not None and self.n_modes > structure.n_dof:
-            raise ValueError(f"`n_modes` must be at most n_dof = {structure.n_dof}, got {self.n_modes}")
-        return structure.n_dof if self.n_modes is None else int(self.n_modes)
+    @property
+    def linearization(self) -> "ModalLinearization":
+        """The modal options alone (what the modes depend on)."""
+        return ModalLinearization(variant=self.variant, tolerance=self.tolerance,
+                                  cluster_tolerance=self.cluster_tolerance, max_iterations=self.max_iterations,
+                                  frequency=self.frequency, n_modes=self.n_modes)
+
+    def mode_count(self, structure: Structure) -> int:
+        """How many modes are kept for `structure` (-)."""
+        n = structure.n_dof
+        if self.n_modes == "auto":
+            return n if n <= AUTO_ALL_MODES_LIMIT else AUTO_MODES
+        if self.n_modes is not None and self.n_modes > n:
+            raise ValueError(f"`n_modes` must be at most n_dof = {n}, got {self.n_modes}")
+        return n if self.n_modes is None else int(self.n_modes)
 
     def mode_shapes(self, structure: Structure, initial_displacement) -> tuple[np.ndarray, np.ndarray, int]:
         """Iterate the modes to convergence.
@@ -636,7 +382,7 @@ class ModalAmplitudeAveraging:
         ModalIterationError
             After `max_iterations` passes without convergence.
         """
-        count = self._mode_count(structure)
+        count = self.mode_count(structure)
         x0 = np.asarray(initial_displacement, dtype=float)
         mass, k_o, b = structure.mass, structure.stiffness, structure.connections
         units = _unit_structures(structure)
@@ -659,7 +405,7 @@ class ModalAmplitudeAveraging:
                 # the full eigenproblem when all modes are kept, and with a truncated set it keeps the
                 # modes' identity instead of re-selecting the lowest ones of K_(n) (NOTES.md §3).
                 ritz_values, rotation = linalg.eigh(shapes.T @ stiffness @ shapes)
-                new_eigenvalues, new_shapes = ritz_values, _fix_signs(shapes @ rotation)
+                new_eigenvalues, new_shapes = ritz_values, fix_signs(shapes @ rotation)
             else:
                 new_eigenvalues, new_shapes = eigenmodes(stiffness, mass, count)
             new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0, cluster_tolerance)
@@ -668,13 +414,13 @@ class ModalAmplitudeAveraging:
             if change <= self.tolerance:
                 return eigenvalues, shapes, iteration
         raise ModalIterationError(
-            f"modal amplitude averaging ({self.variant!r}) did not converge in {self.max_iterations} "
+            f"modal linearisation ({self.variant!r}) did not converge in {self.max_iterations} "
             f"iteration(s): last change {change:.3e} > tolerance {self.tolerance:.3e}",
             iterations=self.max_iterations,
             change=change,
         )
 
-    def linearize(self, structure: Structure, initial_displacement) -> tuple[LinearizedMode, ...]:
+    def modes(self, structure: Structure, initial_displacement) -> tuple[LinearizedMode, ...]:
         """Converged linearised modes, lowest frequency first.
 
         Parameters
@@ -707,8 +453,7 @@ class ModalAmplitudeAveraging:
         modes.sort(key=lambda item: item[2].omega)
         result = []
         for number, (i, sdf, linear, stuck) in enumerate(modes, start=1):
-            b0 = {joint.name: float(abs(phi[j, i] * y0[i]) / joint.linear_limit) if joint.linear_limit > 0
-                  else float("inf") for j, joint in enumerate(structure.joints)}
+            b0 = {joint.name: b0_star(joint, abs(phi[j, i] * y0[i])) for j, joint in enumerate(structure.joints)}
             result.append(
                 LinearizedMode(
                     index=number,
@@ -728,44 +473,6 @@ class ModalAmplitudeAveraging:
                 )
             )
         return tuple(result)
-
-    def estimate(self, model: Model, t_end: float) -> DecayEstimate:
-        """Predicted modal extrema and envelopes up to `t_end` (time).
-
-        Row ``i`` of the result describes modal coordinate ``y_i`` of
-        ``modes[i]``: its extrema, from the linearised decay handed over to
-        the stuck state at ``handover_amplitude`` (paper, Appendix, last
-        paragraph), and its envelope on a grid shared by all modes.
-        """
-        if not isinstance(model, Model):
-            raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
-        t_end = _validate.positive("t_end", t_end)
-        start = time.perf_counter()
-        modes = self.linearize(model.structure, model.initial_displacement)
-        extrema = []
-        handovers = []
-        for mode in modes:
-            y0 = mode.modal_initial_displacement
-            b_lin = min(mode.handover_amplitude, abs(y0))
-            sigma, omega_d = _rates(mode.linearized)
-            sigma_stuck, omega_d_stuck = _rates(mode.stuck)
-            times, values, _, _ = decay_with_handover(
-                y0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t_end, self.n_envelope
-            )
-            extrema.append(Extrema(times, values))
-            handovers.append(min(_handover_time(abs(y0), b_lin, sigma), t_end))
-        envelope_time = np.unique(np.concatenate([np.linspace(0.0, t_end, self.n_envelope), handovers]))
-        envelope = np.array([_mode_envelope(mode, envelope_time) for mode in modes]).reshape(len(modes), -1)
-        return DecayEstimate(
-            method=self.name,
-            labels=tuple(mode.label for mode in modes),
-            t_end=float(t_end),
-            extrema=tuple(extrema),
-            envelope_time=envelope_time,
-            envelope=envelope,
-            modes=modes,
-            wall_time_s=time.perf_counter() - start,
-        )
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:

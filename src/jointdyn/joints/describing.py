@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jointdyn import _validate
+from jointdyn.joints.base import Joint
 
 #: Fewest samples a stored loop may have, the closing point included: the
 #: maximum, one point on each branch, the minimum and the repeated first point.
@@ -210,8 +211,8 @@ def loop_fourier_coefficients(displacement, force) -> tuple[float, float]:
 class LoopQuadrature:
     """Describing function by quadrature of a simulated steady loop.
 
-    For joints with a force law (``force(stretch, slider)``): each amplitude's
-    loop is made by :func:`steady_loop` and integrated by
+    For joints with a force law (:meth:`~jointdyn.joints.base.Joint.elements`):
+    each amplitude's loop is made by :func:`steady_loop` and integrated by
     :func:`loop_fourier_coefficients`. Error ``O(n_points^-2)``.
 
     Parameters
@@ -260,9 +261,10 @@ def fourier_coefficients(joint, amplitude, method="model"):
         Stretch amplitude ``B`` (length), >= 0.
     method : {"model", "loop"} or LoopQuadrature
         ``"model"``: the joint's own ``fourier_coefficients`` (closed form for
-        a Jenkins joint, interpolated table for a measured one). ``"loop"``
-        or a :class:`LoopQuadrature`: quadrature of a steady loop simulated
-        with the joint's force law (a cross-check of the closed form).
+        a Jenkins joint, interpolated table for a measured one, the sum of
+        the elements' closed forms for a joint given by its force law).
+        ``"loop"`` or a :class:`LoopQuadrature`: quadrature of a steady loop
+        simulated with the joint's force law (an independent cross-check).
 
     Returns
     -------
@@ -374,9 +376,9 @@ def equivalent_damping(joint, amplitude, omega, method="model"):
 def steady_loop(joint, amplitude, n_points) -> tuple[np.ndarray, np.ndarray]:
     """One steady hysteresis loop of a joint driven by ``x = B cos(theta)``.
 
-    The joint starts unloaded (slider 0), is pushed to ``+B``, taken through
-    one full preceding cycle ``+B -> -B -> +B`` to settle its slider, and then
-    sampled once around the loop at ``theta_k = 2 pi k / (n_points - 1)``,
+    The joint starts unloaded (sliders 0), is pushed to ``+B``, taken through
+    one full preceding cycle ``+B -> -B -> +B`` to settle its sliders, and
+    then sampled once around the loop at ``theta_k = 2 pi k / (n_points - 1)``,
     ``k = 0 .. n_points - 1``. The first and last samples are both at
     ``x = +B`` (a closed loop); the turning point ``x = -B`` is a sample when
     `n_points` is odd, and is passed through in any case (the force law is
@@ -384,10 +386,10 @@ def steady_loop(joint, amplitude, n_points) -> tuple[np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    joint : joint with a force law
-        Needs ``force(stretch, slider) -> (force, slider)`` that is exact for
-        an increment that does not reverse, such as
-        :meth:`jointdyn.joints.jenkins.JenkinsJoint.force`.
+    joint : Joint
+        A joint with a force law (:meth:`~jointdyn.joints.base.Joint.elements`
+        not None); its return mapping is exact for an increment that does not
+        reverse.
     amplitude : float
         Stretch amplitude ``B`` (length), > 0.
     n_points : int
@@ -398,21 +400,70 @@ def steady_loop(joint, amplitude, n_points) -> tuple[np.ndarray, np.ndarray]:
     displacement, force : ndarray, shape (n_points,)
         Stretch (length) and joint force (force), in the order of the drive.
     """
-    if not callable(getattr(joint, "force", None)):
-        raise TypeError(
-            f"`joint` must have a force law `force(stretch, slider)`, {type(joint).__name__} has none"
-        )
+    if not isinstance(joint, Joint):
+        raise TypeError(f"`joint` must be a Joint, got {type(joint).__name__}")
+    elements = joint.elements()
+    if elements is None:
+        raise TypeError(f"joint {joint.name!r} ({type(joint).__name__}) has no force law to simulate a loop with")
     b = _validate.positive("amplitude", amplitude)
     n = _check_n_points(n_points)
     theta = np.linspace(0.0, 2.0 * np.pi, n)
     x = b * np.cos(theta)
     x[0] = x[-1] = b
-    slider = 0.0
+    sliders = np.zeros(elements.n_elements)
     for target in (b, -b, b):
-        _, slider = joint.force(target, slider)
+        _, sliders = elements.force(target, sliders)
     force = np.empty(n)
     for k in range(n):
         if k > 0 and theta[k - 1] < np.pi < theta[k]:
-            _, slider = joint.force(-b, slider)
-        force[k], slider = joint.force(x[k], slider)
+            _, sliders = elements.force(-b, sliders)
+        force[k], sliders = elements.force(x[k], sliders)
     return x, force
+
+
+# -- averaged coefficients by quadrature ------------------------------------------
+_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(16)
+_GRADING_LEVELS = 20
+
+
+def _quadrature_mesh(lower: float, upper: float, breakpoints) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of a composite 16-point Gauss-Legendre rule on ``[lower, upper]``.
+
+    Intervals end at every breakpoint inside the range; each interval that
+    starts or ends at a breakpoint (where the describing function has a
+    kink, e.g. ``(B - x_crit)^1.5`` at the slip onset) is graded
+    geometrically towards it (ratio 2, 20 levels), which keeps the rule
+    accurate to about 1e-12 relative for such algebraic end behaviour.
+    """
+    points = sorted({lower, upper, *[p for p in breakpoints if lower < p < upper]})
+    fractions = 0.5 ** np.arange(_GRADING_LEVELS, 0, -1)  # 2^-20 ... 1/2
+    edges = np.unique(np.concatenate([
+        np.concatenate([[a, b], a + (b - a) * fractions, b - (b - a) * fractions])
+        for a, b in zip(points[:-1], points[1:])
+    ]))
+    left, right = edges[:-1], edges[1:]
+    half = 0.5 * (right - left)
+    nodes = (0.5 * (left + right))[:, None] + half[:, None] * _GAUSS_NODES[None, :]
+    weights = half[:, None] * _GAUSS_WEIGHTS[None, :]
+    return nodes.ravel(), weights.ravel()
+
+
+def mean_coefficients_by_quadrature(joint, lower: float, upper: float) -> tuple[float, float]:
+    """Means of ``F_c(A)/A`` and ``-F_s(A)/A`` over ``[lower, upper]`` for any joint.
+
+    The default of :meth:`jointdyn.joints.base.Joint.mean_coefficients`: one
+    vectorised call of ``joint.fourier_coefficients`` on a composite
+    Gauss-Legendre mesh (:func:`_quadrature_mesh`) with breaks at
+    ``joint.quadrature_breakpoints()``. An empty range gives the values at
+    `upper` (the stuck stiffness and 0 at ``upper = 0``).
+    """
+    width = upper - lower
+    if width <= 1e-12 * max(upper, 1e-300):
+        if upper <= 0.0:
+            return float(joint.stuck_stiffness), 0.0
+        f_c, f_s = joint.fourier_coefficients(float(upper))
+        return float(f_c) / upper, -float(f_s) / upper
+    nodes, weights = _quadrature_mesh(lower, upper, joint.quadrature_breakpoints())
+    nodes = np.maximum(nodes, np.finfo(float).tiny)
+    f_c, f_s = joint.fourier_coefficients(nodes)
+    return float(weights @ (np.asarray(f_c) / nodes)) / width, float(weights @ (-np.asarray(f_s) / nodes)) / width

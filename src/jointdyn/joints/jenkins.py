@@ -22,10 +22,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from jointdyn import _validate
+from jointdyn.joints.base import JenkinsElements, Joint
 
 
 @dataclass(frozen=True)
-class JenkinsJoint:
+class JenkinsJoint(Joint):
     """Spring of `stiffness` in series with a Coulomb slider of `slip_force`.
 
     Parameters
@@ -108,8 +109,21 @@ class JenkinsJoint:
     def linear_limit(self) -> float:
         return self.x_crit
 
+    @property
+    def exact_linear_limit(self) -> float:
+        """``x_crit``: below it the closed form is exactly the stuck spring."""
+        return self.x_crit
+
     def with_slip_force(self, slip_force: float) -> "JenkinsJoint":
         return JenkinsJoint(self.name, self.stiffness, slip_force, self.friction_coefficient)
+
+    def elements(self) -> JenkinsElements:
+        """One Jenkins element: this joint's spring and slider."""
+        return JenkinsElements(np.array([self.stiffness]), np.array([self.slip_force]))
+
+    def mean_coefficients(self, lower: float, upper: float) -> tuple[float, float]:
+        """Means of ``F_c(A)/A`` and ``-F_s/A`` over ``[lower, upper]`` in closed form (:func:`mean_coefficients`)."""
+        return mean_coefficients(self, lower, upper)
 
     def fourier_coefficients(self, amplitude):
         """``(F_c(B), F_s(B))`` in closed form, paper Eqs. (4)-(6).
@@ -330,3 +344,31 @@ def mean_coefficients(joint: JenkinsJoint, lower, upper):
     stiffness = joint.stiffness * (_integral_stiffness_star(hi) - _integral_stiffness_star(lo)) / width
     dissipation = 2.0 * joint.stiffness * (_integral_damping_star(hi) - _integral_damping_star(lo)) / width
     return float(stiffness), float(dissipation)
+
+
+def elements_fourier_coefficients(elements: JenkinsElements, amplitude):
+    """``(F_c(B), F_s(B))`` of parallel Jenkins elements: the sum of their closed forms (Eqs. 4-6).
+
+    Parallel elements share the stretch ``B cos(theta)`` and add their
+    forces, so their Fourier coefficients add.
+
+    Parameters
+    ----------
+    elements : JenkinsElements
+    amplitude : float or array_like
+        Stretch amplitude ``B`` (length), >= 0.
+
+    Returns
+    -------
+    in_phase, quadrature : float or ndarray
+        ``F_c`` and ``F_s`` (force), shaped like `amplitude`.
+    """
+    b = np.asarray(amplitude, dtype=float)
+    if np.any(~np.isfinite(b)) or np.any(b < 0):
+        raise ValueError("`amplitude` must be finite and non-negative")
+    b_star = b[..., None] / elements.x_crit
+    in_phase = np.sum(elements.stiffness * b[..., None] * stiffness_star(b_star), axis=-1)
+    quadrature = np.sum(-2.0 * elements.slip_force * b_star * damping_star(b_star), axis=-1)
+    if in_phase.ndim == 0:
+        return float(in_phase), float(quadrature)
+    return in_phase, quadrature

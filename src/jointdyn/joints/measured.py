@@ -21,6 +21,7 @@ from scipy.interpolate import PchipInterpolator
 
 from jointdyn import _validate
 from jointdyn.joints import describing
+from jointdyn.joints.base import Joint
 from jointdyn.joints.loops_csv import read_loops_csv, write_loops_csv
 
 __all__ = ["DISSIPATION_TOLERANCE", "MeasuredJoint", "jenkins_loops", "read_loops_csv", "write_loops_csv"]
@@ -37,7 +38,7 @@ _RANGE_SLACK = 1e-12
 
 
 @dataclass(frozen=True, eq=False)
-class MeasuredJoint:
+class MeasuredJoint(Joint):
     """Joint described by a table of Fourier coefficients against amplitude.
 
     Usually built with :meth:`from_loops`. The table is of the joint as
@@ -303,6 +304,10 @@ class MeasuredJoint:
     def amplitude_range(self) -> tuple[float, float]:
         """``(lowest, highest)`` measured amplitude, scaled by `load_scale` (length)."""
         return self.load_scale * float(self.amplitudes[0]), self.load_scale * float(self.amplitudes[-1])
+
+    def quadrature_breakpoints(self) -> tuple:
+        """The slip onset and every measured amplitude (scaled by `load_scale`): the interpolant's nodes (length)."""
+        return (self.linear_limit, *(self.load_scale * self.amplitudes).tolist())
 
     def with_slip_force(self, slip_force: float) -> "MeasuredJoint":
         """The joint under the normal load that makes its force scale `slip_force`.

@@ -23,7 +23,7 @@ def plot_sweep(table, ax=None, mode: int | None = None, quantity: str = "zeta_fr
     table : SweepTable
     ax : Axes or None
     mode : int or None
-        One of ``table.modes`` (0 = lowest); None for the first.
+        One of ``table.modes`` (1 = lowest); None for the first.
     quantity : {"zeta_friction", "zeta"}
         Friction share or total damping ratio.
 
@@ -64,7 +64,7 @@ def plot_sweep(table, ax=None, mode: int | None = None, quantity: str = "zeta_fr
     ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
     ax.xaxis.set_major_formatter(ScalarFormatter())
     ax.xaxis.set_minor_formatter(NullFormatter())
-    mode_name = f"mode {mode + 1}" if label == f"mode{mode + 1}" else f"{label} (single DOF)"
+    mode_name = f"mode {mode}" if label == f"mode{mode}" else f"{label} (single DOF)"
     ax.set_ylabel(f"{QUANTITIES[quantity]} of {mode_name}")
     ax.set_title("Sweep: AA prediction (lines) and measured on the response (markers)", fontsize=10)
     ax.legend(fontsize=7, ncol=2)

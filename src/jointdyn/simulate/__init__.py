@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from jointdyn import _validate
+from jointdyn.modes import default_t_end
 from jointdyn.simulate import _phase
 from jointdyn.simulate.exact import Exact
 from jointdyn.simulate.rk4 import RK4
@@ -34,20 +35,6 @@ from jointdyn.structure import Model
 METHODS = {"exact": Exact, "rk4": RK4, "stuck-modal": StuckModal}
 
 __all__ = ["METHODS", "Exact", "RK4", "StuckModal", "simulate"]
-
-
-def _resolve_method(method):
-    if isinstance(method, str):
-        try:
-            return METHODS[method]()
-        except KeyError:
-            raise ValueError(f"unknown `method` {method!r}; valid names are {sorted(METHODS)}") from None
-    if isinstance(method, tuple(METHODS.values())):
-        return method
-    raise TypeError(
-        f"`method` must be one of {sorted(METHODS)} or a configured method object "
-        f"({', '.join(cls.__name__ for cls in METHODS.values())}), got {type(method).__name__}"
-    )
 
 
 def _extrema_dofs(structure, extrema_dofs):
@@ -81,7 +68,8 @@ def _extrema_dofs(structure, extrema_dofs):
     return np.array(sorted(out), dtype=int)
 
 
-def simulate(model: Model, t_end: float, method="exact", output_times=None, modes=None, extrema_dofs="all"):
+def simulate(model: Model, t_end: float | None = None, method="exact", output_times=None, modes=None,
+             extrema_dofs="all"):
     """Transient response of `model` released from its initial displacement.
 
     The structure is pushed quasi-statically from rest to
@@ -93,8 +81,9 @@ def simulate(model: Model, t_end: float, method="exact", output_times=None, mode
     ----------
     model : Model
         Structure (Jenkins joints only) and initial displacement (length).
-    t_end : float
-        End time (time), > 0.
+    t_end : float or None
+        End time (time), > 0; None: :data:`~jointdyn.modes.DEFAULT_PERIODS`
+        periods of the lowest stuck mode (:func:`jointdyn.modes.default_t_end`).
     method : str or method object
         ``"exact"`` (default), ``"rk4"``, ``"stuck-modal"``, or a configured
         ``Exact(...)`` / ``RK4(dt=...)`` / ``StuckModal(dt=...)``; see :data:`METHODS`.
@@ -136,9 +125,9 @@ def simulate(model: Model, t_end: float, method="exact", output_times=None, mode
     """
     if not isinstance(model, Model):
         raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
-    t_end = _validate.positive("t_end", t_end)
-    solver = _resolve_method(method)
-    _phase.jenkins_arrays(model.structure)  # TypeError for non-Jenkins joints
+    t_end = default_t_end(model.structure) if t_end is None else _validate.positive("t_end", t_end)
+    solver = _validate.method("method", method, METHODS, "time integration")
+    model.structure.joint_elements()  # TypeError for a joint without a force law
     n = model.structure.n_dof
     if output_times is not None:
         output_times = _validate.finite_array("output_times", output_times, ndim=1)

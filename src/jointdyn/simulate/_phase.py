@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from jointdyn.joints.jenkins import JenkinsJoint
+from jointdyn.structure import JointElements
 
 EPS = float(np.finfo(float).eps)
 
@@ -35,72 +35,22 @@ EPS = float(np.finfo(float).eps)
 CONDITION_LIMIT = 100.0
 
 
-# --------------------------------------------------------------------------
-# joint data
-# --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class JointArrays:
-    """The Jenkins joints of a structure as arrays (one entry per joint).
-
-    Attributes
-    ----------
-    stiffness : ndarray, shape (n_joints,)
-        Series spring stiffness ``k_j`` (force/length).
-    slip_force : ndarray, shape (n_joints,)
-        Slip force ``muN_j`` (force).
-    connections : ndarray, shape (n_joints, n_dof)
-        Rows ``b_j`` (stretch ``b_j @ x``).
-    """
-
-    stiffness: np.ndarray
-    slip_force: np.ndarray
-    connections: np.ndarray
-
-    @property
-    def n_joints(self) -> int:
-        return len(self.stiffness)
-
-    def forces(self, displacement, sliders):
-        """Joint forces ``k_j (b_j @ x - y_j)`` (force), no return mapping."""
-        return self.stiffness * (self.connections @ displacement - sliders)
-
-
-def jenkins_arrays(structure) -> JointArrays:
-    """Joint data of `structure`, which must have only Jenkins joints.
-
-    Raises
-    ------
-    TypeError
-        If a joint is not a :class:`~jointdyn.joints.jenkins.JenkinsJoint`
-        (a measured joint has a describing function but no force law).
-    """
-    for joint in structure.joints:
-        if not isinstance(joint, JenkinsJoint):
-            raise TypeError(
-                f"time integration needs Jenkins joints; joint '{joint.name}' is {type(joint).__name__}"
-            )
-    stiffness = np.array([joint.stiffness for joint in structure.joints], dtype=float)
-    slip_force = np.array([joint.slip_force for joint in structure.joints], dtype=float)
-    connections = np.array(structure.connections, dtype=float).reshape(len(structure.joints), structure.n_dof)
-    return JointArrays(stiffness, slip_force, connections)
-
-
-def stored_energy(structure, joints: JointArrays, displacement, velocity, forces) -> float:
+def stored_energy(structure, joints: JointElements, displacement, velocity, forces) -> float:
     """``0.5 x^T K x + 0.5 v^T M v + sum_j 0.5 f_j^2 / k_j`` (energy)."""
     x = np.asarray(displacement, dtype=float)
     v = np.asarray(velocity, dtype=float)
-    joint_part = 0.5 * float(np.sum(np.asarray(forces) ** 2 / joints.stiffness)) if joints.n_joints else 0.0
+    joint_part = 0.5 * float(np.sum(np.asarray(forces) ** 2 / joints.stiffness)) if joints.n_elements else 0.0
     return 0.5 * float(x @ structure.stiffness @ x) + 0.5 * float(v @ structure.mass @ v) + joint_part
 
 
-def pattern_matrices(structure, joints: JointArrays, pattern, sliders):
+def pattern_matrices(structure, joints: JointElements, pattern, sliders):
     """``(K_p, f_p)`` of a stick/slip pattern (see the module docstring).
 
     Parameters
     ----------
-    pattern : ndarray of int, shape (n_joints,)
+    pattern : ndarray of int, shape (n_elements,)
         0 stuck, +1 / -1 slipping with positive / negative force.
-    sliders : ndarray, shape (n_joints,)
+    sliders : ndarray, shape (n_elements,)
         Slider positions (length); only those of stuck joints enter.
     """
     pattern = np.asarray(pattern)
@@ -138,17 +88,17 @@ class StuckEquilibrium:
     #: keeps round-off from deciding.
     SLACK = 1e-12
 
-    def __init__(self, structure, joints: JointArrays):
+    def __init__(self, structure, joints: JointElements):
         self._mass = structure.mass
         self._joints = joints
-        stiffness = structure.stuck_stiffness() if joints.n_joints else structure.stiffness
+        stiffness = structure.stuck_stiffness()
         self.stiffness = stiffness
         squares = scipy.linalg.eigvalsh(stiffness, structure.mass)
         self.available = bool(squares[-1] > 0.0 and squares[0] > 1e-12 * squares[-1])
         if self.available:
             self._factor = scipy.linalg.cho_factor(stiffness)
             b = joints.connections
-            kinv_b = scipy.linalg.cho_solve(self._factor, b.T) if joints.n_joints else np.zeros((len(stiffness), 0))
+            kinv_b = scipy.linalg.cho_solve(self._factor, b.T) if joints.n_elements else np.zeros((len(stiffness), 0))
             self._b_kinv_b = np.einsum("ji,ij->j", b, kinv_b)
 
     def equilibrium(self, sliders) -> np.ndarray:
@@ -165,7 +115,7 @@ class StuckEquilibrium:
         u = displacement - x_p
         energy = 0.5 * float(u @ self.stiffness @ u) + 0.5 * float(velocity @ self._mass @ velocity)
         joints = self._joints
-        if joints.n_joints == 0:
+        if joints.n_elements == 0:
             return x_p
         margin = joints.slip_force - np.abs(joints.forces(x_p, sliders))
         if np.any(margin < 0.0):

@@ -183,9 +183,9 @@ class _ExactRun:
         self.n_dof = self.original.n_dof
         self._reduce(model)
         structure = self.structure  # internal coordinates (see _reduce)
-        self.joints = _phase.jenkins_arrays(structure)
+        self.joints = structure.joint_elements()
         self.n = structure.n_dof
-        self.nj = self.joints.n_joints
+        self.nj = self.joints.n_elements
         self.modes = None if modes is None else np.asarray(modes, dtype=float)
         n_modes = 0 if self.modes is None else self.modes.shape[1]
         self.tracked = np.arange(self.n_dof) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
@@ -206,7 +206,7 @@ class _ExactRun:
         self.cache = {}
         self.n_factorizations = 0
         self.n_fallback_phases = 0
-        stuck = structure.stuck_stiffness() if self.nj else structure.stiffness
+        stuck = structure.stuck_stiffness()
         squares = scipy.linalg.eigvalsh(stuck, mass)
         top = float(np.max(squares))
         if top > 0:

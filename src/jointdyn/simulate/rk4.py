@@ -72,7 +72,7 @@ class RK4:
 
     def default_dt(self, structure) -> float:
         """1/200 of the shortest stuck period of `structure` (time)."""
-        stuck = structure.stuck_stiffness() if structure.n_joints else structure.stiffness
+        stuck = structure.stuck_stiffness()
         top = float(np.max(scipy.linalg.eigvalsh(stuck, structure.mass)))
         if top > 0:
             return 2.0 * math.pi / math.sqrt(top) / 200.0
@@ -88,7 +88,7 @@ class RK4:
         """
         start_clock = time.perf_counter()
         structure = model.structure
-        joints = _phase.jenkins_arrays(structure)
+        joints = structure.joint_elements()
         t_end = float(t_end)
         dt = self.dt if self.dt is not None else self.default_dt(structure)
         n_steps = max(1, int(math.ceil(t_end / dt))) if math.isfinite(dt) else 1000
@@ -113,10 +113,10 @@ class RK4:
         n_signals = signal_rows.shape[0]
         x = np.array(model.initial_displacement, dtype=float)
         v = np.zeros(n)
-        sliders = structure.release_sliders(x) if joints.n_joints else np.zeros(0)
+        sliders = structure.release_sliders(x) if joints.n_elements else np.zeros(0)
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         a = acceleration(x, v, sliders)
-        stuck_squares = scipy.linalg.eigvalsh(structure.stuck_stiffness() if joints.n_joints else stiffness, mass)
+        stuck_squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), mass)
         omega = math.sqrt(max(float(np.max(stuck_squares)), 0.0)) or 1.0
         x_ref = max(float(np.max(np.abs(x), initial=0.0)), float(np.max(slip_force / kd, initial=0.0))) or 1.0
         noise = 1e3 * EPS * omega * x_ref * np.sum(np.abs(signal_rows), axis=1)
@@ -129,7 +129,7 @@ class RK4:
             while next_out < out.size and out[next_out] <= 0.0:
                 outputs.append((next_out, 0.0, h, x, v, a, x, v, a))
                 next_out += 1
-        moving = np.zeros(joints.n_joints, dtype=bool)
+        moving = np.zeros(joints.n_elements, dtype=bool)
         events = []
         viscous = 0.0
         friction = 0.0
@@ -151,7 +151,7 @@ class RK4:
             if damped:
                 power = v @ damping @ v + 2.0 * (v2 @ damping @ v2 + v3 @ damping @ v3) + v4 @ damping @ v4
                 viscous += sixth * power
-            if joints.n_joints:
+            if joints.n_elements:
                 stretch = b @ x_new
                 trial = kd * (stretch - sliders)
                 force = np.clip(trial, -slip_force, slip_force)

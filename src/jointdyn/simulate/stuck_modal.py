@@ -31,7 +31,7 @@ from jointdyn import _validate
 from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
 from jointdyn.simulate import _phase
 from jointdyn.simulate._phase import EPS
-from jointdyn.structure import Structure
+from jointdyn.structure import JointElements, Structure
 
 #: Above this condition number (1-norm) of the stuck system's eigenvector
 #: matrix (in the balanced coordinates of ``_phase._Mapping``) the modal
@@ -208,7 +208,7 @@ class StuckModal:
 
     def default_dt(self, structure) -> float:
         """The lowest stuck period of `structure` over :data:`DEFAULT_STEPS_PER_PERIOD` (time)."""
-        stuck = structure.stuck_stiffness() if structure.n_joints else structure.stiffness
+        stuck = structure.stuck_stiffness()
         squares = scipy.linalg.eigvalsh(stuck, structure.mass)
         positive = squares[squares > 1e-12 * max(float(np.max(squares)), 0.0)]
         if positive.size:
@@ -341,7 +341,7 @@ def _reduced_basis(structure: Structure, x0, n_modes: int):
     the full model.
     """
     n = structure.n_dof
-    stiffness = structure.stuck_stiffness() if structure.n_joints else structure.stiffness
+    stiffness = structure.stuck_stiffness()
     mass = structure.mass
     _, shapes = scipy.linalg.eigh(stiffness, mass, subset_by_index=[0, min(n_modes, n) - 1])
     try:
@@ -372,9 +372,9 @@ class _StuckModes:
         conjugate pairs included).
     """
 
-    def __init__(self, structure: Structure, joints: _phase.JointArrays):
+    def __init__(self, structure: Structure, joints: JointElements):
         n = structure.n_dof
-        stiffness = structure.stuck_stiffness() if joints.n_joints else structure.stiffness
+        stiffness = structure.stuck_stiffness()
         mapping = _phase._Mapping(np.linalg.cholesky(structure.mass), structure.damping, stiffness)
         self.mapping = mapping
         a = mapping.state_matrix()
@@ -397,7 +397,7 @@ class _StuckModes:
         displacement_part = mapping.to_physical @ vectors[:n, keep]
         self.to_internal = displacement_part * weight[None, :]
         joint_load = joints.connections.T * joints.stiffness[None, :]  # B^T Kd, (n, n_joints)
-        forcing = np.vstack([np.zeros((n, joints.n_joints)), (mapping.to_physical.T @ joint_load) / mapping.scale[:, None]])
+        forcing = np.vstack([np.zeros((n, joints.n_elements)), (mapping.to_physical.T @ joint_load) / mapping.scale[:, None]])
         self.input = (inverse @ forcing)[keep]
         self._inverse = inverse[keep]
         self.m = int(np.count_nonzero(keep))
@@ -542,8 +542,8 @@ class _StuckModalRun:
             offset = offset + basis @ offset_inner
             basis = basis @ inner
         self.basis, self.offset, self.structure, self.x0 = basis, offset, structure, eta0
-        self.joints = _phase.jenkins_arrays(structure)
-        self.nj = self.joints.n_joints
+        self.joints = structure.joint_elements()
+        self.nj = self.joints.n_elements
         self.degree = _HOLD_DEGREE[method.hold]
         self.locate = method.locate_switches
         self.system = _StuckModes(structure, self.joints)
@@ -562,7 +562,7 @@ class _StuckModalRun:
         self.stretch_rows = self.joints.connections @ modal.to_internal  # (n_joints, m)
         self.all_rows = np.vstack([self.stretch_rows, self.signal_rows])
         self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
-        self.stiffness_stuck = structure.stuck_stiffness() if self.nj else structure.stiffness
+        self.stiffness_stuck = structure.stuck_stiffness()
         self.omega_ref = modal.omega_max or (modal.max_rate or 1.0)
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
         self.signal_noise = 1e3 * EPS * self.omega_ref * self.x_ref * np.sum(np.abs(physical_rows), axis=1)

@@ -1,0 +1,87 @@
+"""What :func:`jointdyn.compare.compare` returns: every method's error against the exact reference."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MethodError:
+    """Accuracy and cost of one method on one DOF or mode.
+
+    Attributes
+    ----------
+    method : str
+    label : str
+        DOF or mode compared.
+    n_compared : int
+        Number of swings compared by extremum pairing.
+    amplitude_error, amplitude_rms : float
+        Max and RMS of ``|a_k - a_k,exact| / scale`` (-).
+    time_error : float
+        Max ``|t_k - t_k,exact| / T`` (-).
+    envelope_error, envelope_rms : float
+        Max and RMS of ``|A(t_k) - a_k,exact| / scale`` (-).
+    wall_time_s : float
+        Wall time of the method (s).
+    speedup : float
+        ``wall_time(exact) / wall_time(method)`` (-).
+    """
+
+    method: str
+    label: str
+    n_compared: int
+    amplitude_error: float
+    amplitude_rms: float
+    time_error: float
+    envelope_error: float
+    envelope_rms: float
+    wall_time_s: float
+    speedup: float
+
+    def to_dict(self) -> dict:
+        """The fields as a JSON-ready dict."""
+        return {name: (value if isinstance(value, str) else int(value) if isinstance(value, int) else float(value))
+                for name, value in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of :func:`compare`.
+
+    Attributes
+    ----------
+    model : Model
+    t_end : float
+    rows : tuple of MethodError
+    results : dict
+        Method name -> its TimeResponse or DecayEstimate.
+    """
+
+    model: Model
+    t_end: float
+    rows: tuple
+    results: dict
+
+    def table(self) -> str:
+        """The rows as a fixed-width text table."""
+        head = (f"{'method':<40}{'label':<8}{'swings':>7}{'max amp err':>13}{'max t err':>11}"
+                f"{'max env err':>13}{'rms env err':>13}{'wall [s]':>11}{'speed-up':>10}")
+        lines = [head, "-" * len(head)]
+        for row in self.rows:
+            lines.append(
+                f"{row.method:<40}{row.label:<8}{row.n_compared:>7d}{row.amplitude_error:>13.3e}"
+                f"{row.time_error:>11.3e}{row.envelope_error:>13.3e}{row.envelope_rms:>13.3e}"
+                f"{row.wall_time_s:>11.3e}{row.speedup:>10.1f}"
+            )
+        return "\n".join(lines)
+
+    def plot(self, ax=None, row: int = 0):
+        """Row `row`'s method against the exact response. Returns the axes."""
+        from jointdyn.plot import figures
+
+        return figures.plot_comparison(self, ax=ax, row=row)
+
+    def to_dict(self) -> dict:
+        """JSON-ready: ``model`` (name), ``t_end``, ``rows`` (:meth:`MethodError.to_dict` each)."""
+        return {"model": self.model.name, "t_end": float(self.t_end), "rows": [row.to_dict() for row in self.rows]}

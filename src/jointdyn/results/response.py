@@ -1,0 +1,215 @@
+"""What a time integration returns: :class:`TimeResponse` and its parts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Extrema:
+    """Local extrema of one signal, release point excluded.
+
+    Attributes
+    ----------
+    times : ndarray, shape (n,)
+        Times of the extrema (time), increasing, all > 0.
+    values : ndarray, shape (n,)
+        Signal values there (length, or modal coordinate).
+    """
+
+    times: np.ndarray
+    values: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def as_pairs(self) -> list[list[float]]:
+        """``[[t, x], ...]``, the JSON form."""
+        return [[float(t), float(x)] for t, x in zip(self.times, self.values)]
+
+    def to_dict(self) -> dict:
+        """``{"times": [...], "values": [...]}`` (plain floats)."""
+        return {"times": [float(t) for t in self.times], "values": [float(x) for x in self.values]}
+
+
+def per_dof(n_dof: int, tracked, extrema) -> tuple:
+    """Extrema of the `tracked` DOFs (in that order) spread to one entry per DOF, None elsewhere."""
+    out = [None] * n_dof
+    for i, item in zip(tracked, extrema):
+        out[int(i)] = item
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class EnergyAccount:
+    """Where the initial energy went (energy units).
+
+    ``initial = remaining + viscous + friction`` up to :attr:`residual`.
+
+    Attributes
+    ----------
+    initial : float
+        Strain energy of structure and joint springs plus kinetic energy at release.
+    remaining : float
+        Same at the end time.
+    viscous : float
+        ``integral v^T C v dt``, dissipated by the dampers.
+    friction : float
+        ``sum_j slip_force_j * |slider travel_j|``, dissipated by the joints.
+    """
+
+    initial: float
+    remaining: float
+    viscous: float
+    friction: float
+
+    @property
+    def residual(self) -> float:
+        """``initial - remaining - viscous - friction``."""
+        return self.initial - self.remaining - self.viscous - self.friction
+
+    @property
+    def relative_residual(self) -> float:
+        """:attr:`residual` divided by :attr:`initial` (0 if nothing was stored)."""
+        return self.residual / self.initial if self.initial > 0 else 0.0
+
+    def to_dict(self) -> dict:
+        """``initial``, ``remaining``, ``viscous``, ``friction`` (energy) and ``residual``."""
+        return {"initial": float(self.initial), "remaining": float(self.remaining), "viscous": float(self.viscous),
+                "friction": float(self.friction), "residual": float(self.residual)}
+
+
+@dataclass(frozen=True)
+class JointEvent:
+    """A stick/slip switch of one joint.
+
+    Attributes
+    ----------
+    time : float
+        When it happened (time).
+    joint : int
+        Index of the Jenkins element in
+        :meth:`~jointdyn.structure.Structure.joint_elements`; for joints of
+        one element each (Jenkins joints) the index in ``structure.joints``.
+    kind : str
+        ``"slip"`` (starts slipping) or ``"stick"`` (sticks again).
+    direction : int
+        For ``"slip"``, the sign of the joint force (+1 or -1); 0 for ``"stick"``.
+    """
+
+    time: float
+    joint: int
+    kind: str
+    direction: int = 0
+
+
+@dataclass(frozen=True)
+class TimeResponse:
+    """Result of a time integration (:mod:`jointdyn.simulate`).
+
+    Attributes
+    ----------
+    method : str
+        ``"exact"``, ``"rk4"`` or ``"stuck-modal"``.
+    dof_names : tuple of str
+    t_end : float
+        End time (time).
+    extrema : tuple of Extrema or None
+        One per DOF: local extrema of the displacement, ``0 < t <= t_end``;
+        None for a DOF whose extrema were not tracked (``extrema_dofs`` of
+        :func:`~jointdyn.simulate.simulate`).
+    events : tuple of JointEvent
+        Every stick/slip switch, in time order.
+    rest_position : ndarray or None, shape (n_dof,)
+        Equilibrium the structure oscillates about once no joint can slip
+        again (length); None if that is not certain by ``t_end``.
+    final_sliders : ndarray, shape (n_elements,)
+        Slider positions at ``t_end`` (length), one per Jenkins element.
+    energy : EnergyAccount
+    time : ndarray or None, shape (n_times,)
+        Output times, if a time history was asked for (time).
+    displacement, velocity : ndarray or None, shape (n_dof, n_times)
+        Time history (length, length/time).
+    modal_extrema : tuple of Extrema or None
+        Extrema of the modal coordinates ``y = Phi^T M x``, one per given
+        mode shape (``"mode 1"`` the first column of ``modes``).
+    n_steps : int
+        Integration steps (RK4) or linear phases (exact).
+    wall_time_s : float
+        Wall-clock time of the integration (s).
+    diagnostics : dict
+        Method-specific cost counters (exact: ``n_factorizations``,
+        ``n_patterns``, ``n_fallback_phases``).
+    """
+
+    method: str
+    dof_names: tuple
+    t_end: float
+    extrema: tuple
+    events: tuple
+    rest_position: np.ndarray | None
+    final_sliders: np.ndarray
+    energy: EnergyAccount
+    time: np.ndarray | None = None
+    displacement: np.ndarray | None = None
+    velocity: np.ndarray | None = None
+    modal_extrema: tuple | None = None
+    n_steps: int = 0
+    wall_time_s: float = 0.0
+    diagnostics: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def n_events(self) -> int:
+        return len(self.events)
+
+    def plot(self, ax=None, dof: int = 0):
+        """Displacement of DOF `dof` against time, with its extrema. Returns the axes."""
+        from jointdyn.plot import response
+
+        return response.plot_time_response(self, ax=ax, dof=dof)
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (what ``jointdyn simulate --json`` writes).
+
+        Keys: ``method``, ``dofs`` (all DOF names), ``extrema`` (tracked DOF
+        name -> ``[[t, x], ...]``, ``0 < t <= t_end``), ``rest_position``
+        (DOF name -> x, or None), ``n_events``, ``energy``
+        (:meth:`EnergyAccount.to_dict`), ``t_end``, ``n_steps``,
+        ``wall_time_s``, and ``modal_extrema`` (``"mode 1"`` ... -> pairs)
+        when modes were given.
+        """
+        out = {
+            "method": self.method,
+            "dofs": list(self.dof_names),
+            "extrema": {name: e.as_pairs() for name, e in zip(self.dof_names, self.extrema) if e is not None},
+            "rest_position": None if self.rest_position is None
+            else {name: float(x) for name, x in zip(self.dof_names, self.rest_position)},
+            "n_events": self.n_events,
+            "energy": self.energy.to_dict(),
+            "t_end": float(self.t_end),
+            "n_steps": int(self.n_steps),
+            "wall_time_s": float(self.wall_time_s),
+        }
+        if self.modal_extrema is not None:
+            out["modal_extrema"] = {mode_label(i + 1): e.as_pairs() for i, e in enumerate(self.modal_extrema)}
+        return out
+
+    def summary(self, name: str = "") -> str:
+        """One line: method, extrema found (per DOF up to 6 DOFs, else in all) and the energy residual."""
+        tracked = [(dof, e) for dof, e in zip(self.dof_names, self.extrema) if e is not None]
+        line = f"{name or 'model'}: {self.method}"
+        if tracked and len(tracked) <= 6:
+            line += "; " + ", ".join(f"{dof}: {len(e)} extrema" for dof, e in tracked)
+        elif tracked:
+            line += f"; {len(tracked)} DOFs, {sum(len(e) for _, e in tracked)} extrema in all"
+        energy = self.energy
+        return line + f"; energy residual {energy.residual:.2e} of {energy.initial:.4g}"
+
+
+def mode_label(number: int) -> str:
+    """``"mode 1"`` for the lowest mode: the one mode numbering of the package (from 1)."""
+    return f"mode {number}"
+
+
