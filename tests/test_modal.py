@@ -470,7 +470,6 @@ def test_estimate_runs_one_method_on_any_number_of_dof():
         ({"cluster_tolerance": 1.0}, "cluster_tolerance"),
         ({"variant": "appendix", "cluster_tolerance": 1e-2}, "cluster_tolerance"),
         ({"max_iterations": 0}, "max_iterations"),
-        ({"max_iterations": 2.5}, "max_iterations"),
         ({"n_modes": 0}, "n_modes"),
         ({"frequency": "peak"}, "frequency"),
         ({"n_envelope": 1}, "n_envelope"),
@@ -478,6 +477,12 @@ def test_estimate_runs_one_method_on_any_number_of_dof():
 )
 def test_bad_options_name_the_field(options, field):
     with pytest.raises(ValueError, match=f"`{field}`"):
+        AmplitudeAveraging(**options)
+
+
+@pytest.mark.parametrize("options, field", [({"max_iterations": 2.5}, "max_iterations"), ({"n_envelope": "400"}, "n_envelope")])
+def test_bad_option_types_name_the_field(options, field):
+    with pytest.raises(TypeError, match=f"`{field}`"):
         AmplitudeAveraging(**options)
 
 

@@ -5,7 +5,6 @@ import pytest
 from scipy import integrate, optimize as scipy_optimize
 
 from jointdyn import examples, optimize
-from jointdyn.joints import jenkins
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 

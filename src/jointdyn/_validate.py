@@ -39,6 +39,15 @@ def non_negative(name: str, value) -> float:
     return value
 
 
+def integer(name: str, value, minimum: int) -> int:
+    """Return `value` as an int >= `minimum`, or raise naming `name` (a bool is not an integer)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"`{name}` must be an integer, got {type(value).__name__} {value!r}")
+    if value < minimum:
+        raise ValueError(f"`{name}` must be an integer >= {minimum}, got {value}")
+    return int(value)
+
+
 def finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
     """Return `value` as a float array with no NaN or inf, or raise naming `name`."""
     try:

@@ -276,7 +276,6 @@ def agreement_rows(progress=None) -> list[Row]:
     rows = []
     for label, build, periods in AGREEMENT_CASES:
         model = build()
-        structure = model.structure
         period, shapes = first_mode(model)
         t_end = periods * period
         case = f"{label}, {periods:g} T1"

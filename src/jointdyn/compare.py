@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from jointdyn import _validate, decay
+from jointdyn import _face, _validate, decay
 from jointdyn.estimate import estimate
 from jointdyn.modes import default_t_end, lowest_stuck_period
 from jointdyn.results import Comparison, Extrema, MethodError
@@ -151,3 +151,6 @@ def _row(key, label, ref, other, initial, scale, period, env_t, env, wall_time, 
     env_max, env_rms = envelope_errors(ref, initial, env_t, env, scale)
     return MethodError(key, label, n, amp, rms, terr, env_max, env_rms, wall_time,
                        reference_time / max(wall_time, 1e-12))
+
+
+_face.make_callable(__name__, compare)

@@ -25,7 +25,6 @@ def _table(rows, headers) -> str:
 
 
 def _figure_2(out: Path, sections: list, step):
-    from jointdyn.estimate import estimate
     from jointdyn.plot import figures
     from jointdyn.simulate import simulate
 

@@ -192,6 +192,29 @@ class Structure:
                 return index
         raise ValueError(f"unknown joint {name!r}; joints are {[joint.name for joint in self.joints]}")
 
+    def joint_indices(self, names, label: str = "joints") -> list[int]:
+        """Indices of the joints called `names` (a name or a sequence of distinct names), checked.
+
+        Raises TypeError or ValueError naming `label` for a non-string, an
+        unknown or a repeated name, or an empty sequence.
+        """
+        names = [names] if isinstance(names, str) else names
+        try:
+            names = list(names)
+        except TypeError:
+            raise TypeError(f"`{label}` must be joint names, got {type(names).__name__}") from None
+        if not names:
+            raise ValueError(f"`{label}` must name at least one joint")
+        known = [joint.name for joint in self.joints]
+        for name in names:
+            if not isinstance(name, str):
+                raise TypeError(f"`{label}` must hold joint names (str), got {type(name).__name__} {name!r}")
+            if name not in known:
+                raise ValueError(f"`{label}`: unknown joint {name!r}; joints are {known}")
+        if len(set(names)) != len(names):
+            raise ValueError(f"`{label}` must not repeat a joint, got {names}")
+        return [known.index(name) for name in names]
+
     def dof_index(self, name: str) -> int:
         """Index of the DOF called `name`."""
         try:

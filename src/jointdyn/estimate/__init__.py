@@ -10,7 +10,7 @@ whose options every method takes.
 
 from __future__ import annotations
 
-from jointdyn import _validate
+from jointdyn import _face, _validate
 from jointdyn.modes import default_t_end
 from jointdyn.estimate.amplitude_averaging import AmplitudeAveraging, modal_response, reconstruct
 from jointdyn.estimate.averaging import linearize
@@ -63,3 +63,6 @@ def estimate(model: Model, t_end: float | None = None, method="amplitude-averagi
     t_end = default_t_end(model.structure) if t_end is None else _validate.positive("t_end", t_end)
     solver = _validate.method("method", method, METHODS, "estimate")
     return solver.estimate(model, t_end)
+
+
+_face.make_callable(__name__, estimate)

@@ -16,7 +16,6 @@ stuck decay at the handover time from the handover amplitude.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -50,9 +49,7 @@ class AmplitudeAveraging(ModalLinearization):
 
     def __post_init__(self):
         super().__post_init__()
-        value = self.n_envelope
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 2:
-            raise ValueError(f"`n_envelope` must be an integer >= 2, got {value!r}")
+        _validate.integer("n_envelope", self.n_envelope, 2)
 
     def estimate(self, model: Model, t_end: float) -> DecayEstimate:
         """Predicted extrema and envelope up to `t_end` (time).
@@ -117,18 +114,7 @@ class AmplitudeAveraging(ModalLinearization):
             handovers.append(min(_handover_time(abs(y0), b_lin, sigma), t_end))
         envelope_time = np.unique(np.concatenate([np.linspace(0.0, t_end, self.n_envelope), handovers]))
         envelope = np.array([_mode_envelope(mode, envelope_time) for mode in modes]).reshape(len(modes), -1)
-        return DecayEstimate(
-            method=self.name,
-            labels=tuple(mode.label for mode in modes),
-            t_end=float(t_end),
-            extrema=tuple(extrema),
-            envelope_time=envelope_time,
-            envelope=envelope,
-            modes=modes,
-            dof_names=model.structure.dof_names,
-            variant=self.variant,
-            wall_time_s=time.perf_counter() - start,
-        )
+        return self.modal_result(model, modes, t_end, extrema, envelope_time, envelope, time.perf_counter() - start)
 
 
 

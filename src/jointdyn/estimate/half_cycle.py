@@ -102,9 +102,7 @@ class HalfCycle(ModalLinearization):
 
     def __post_init__(self):
         super().__post_init__()
-        value = self.max_extrema
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"`max_extrema` must be an integer >= 1, got {value!r}")
+        _validate.integer("max_extrema", self.max_extrema, 1)
 
     def estimate(self, model: Model, t_end: float) -> DecayEstimate:
         """Predicted extrema and envelope up to `t_end` (time); rows as :class:`~jointdyn.estimate.AmplitudeAveraging`."""
@@ -142,15 +140,4 @@ class HalfCycle(ModalLinearization):
             polylines.append((np.concatenate([[0.0], times]), np.abs(np.concatenate([[y0], values]))))
         envelope_time = np.unique(np.concatenate([line[0] for line in polylines] + [[t_end]]))
         envelope = np.array([np.interp(envelope_time, t, a) for t, a in polylines])
-        return DecayEstimate(
-            method=self.name,
-            labels=tuple(mode.label for mode in modes),
-            t_end=float(t_end),
-            extrema=tuple(extrema),
-            envelope_time=envelope_time,
-            envelope=envelope,
-            modes=modes,
-            dof_names=model.structure.dof_names,
-            variant=self.variant,
-            wall_time_s=time.perf_counter() - start,
-        )
+        return self.modal_result(model, modes, t_end, extrema, envelope_time, envelope, time.perf_counter() - start)

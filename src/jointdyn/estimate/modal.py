@@ -70,19 +70,18 @@ Limitations, stated rather than hidden:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import linalg
 
 from jointdyn import _validate
-from jointdyn.estimate import _decay, _single_dof
+from jointdyn.estimate import _single_dof
 from jointdyn.joints.base import b0_star
-from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, fix_signs, modal_release,
+from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, fix_signs,
                             modal_structure, participation)
 from jointdyn.estimate.averaging import FREQUENCIES, linearize
-from jointdyn.results import LinearizedMode
+from jointdyn.results import DecayEstimate, LinearizedMode
 from jointdyn.structure import Structure
 
 VARIANTS = ("appendix", "physical")
@@ -332,9 +331,7 @@ class ModalLinearization:
             raise ValueError("`cluster_tolerance` applies to the 'physical' variant only (the appendix "
                              "variant groups repeated eigenvalues only)")
         object.__setattr__(self, "cluster_tolerance", cluster_tolerance)
-        value = self.max_iterations
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise ValueError(f"`max_iterations` must be an integer >= 1, got {value!r}")
+        _validate.integer("max_iterations", self.max_iterations, 1)
         if self.frequency not in FREQUENCIES:
             raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {self.frequency!r}")
         if self.n_modes is not None and self.n_modes != "auto" and (
@@ -357,6 +354,22 @@ class ModalLinearization:
         if self.n_modes is not None and self.n_modes > n:
             raise ValueError(f"`n_modes` must be at most n_dof = {n}, got {self.n_modes}")
         return n if self.n_modes is None else int(self.n_modes)
+
+    def modal_result(self, model, modes, t_end: float, extrema, envelope_time, envelope,
+                     wall_time_s: float) -> DecayEstimate:
+        """The :class:`~jointdyn.results.DecayEstimate` of a modal method: one row per mode of `modes`."""
+        return DecayEstimate(
+            method=self.name,
+            labels=tuple(mode.label for mode in modes),
+            t_end=float(t_end),
+            extrema=tuple(extrema),
+            envelope_time=envelope_time,
+            envelope=envelope,
+            modes=modes,
+            dof_names=model.structure.dof_names,
+            variant=self.variant,
+            wall_time_s=wall_time_s,
+        )
 
     def mode_shapes(self, structure: Structure, initial_displacement) -> tuple[np.ndarray, np.ndarray, int]:
         """Iterate the modes to convergence.

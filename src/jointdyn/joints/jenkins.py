@@ -140,15 +140,7 @@ class JenkinsJoint(Joint):
         """
         if isinstance(amplitude, float):  # scalar path (the Half-Cycle loop): plain math, same formulas
             return self._scalar_coefficients(amplitude)
-        b = np.asarray(amplitude, dtype=float)
-        if np.any(~np.isfinite(b)) or np.any(b < 0):
-            raise ValueError("`amplitude` must be finite and non-negative")
-        b_star = b / self.x_crit
-        in_phase = self.stiffness * b * stiffness_star(b_star)
-        quadrature = -2.0 * self.slip_force * b_star * damping_star(b_star)
-        if in_phase.ndim == 0:
-            return float(in_phase), float(quadrature)
-        return in_phase, quadrature
+        return elements_fourier_coefficients(self.elements(), amplitude)
 
     def _scalar_coefficients(self, amplitude: float) -> tuple[float, float]:
         if not (math.isfinite(amplitude) and amplitude >= 0.0):

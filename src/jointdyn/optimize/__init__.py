@@ -16,8 +16,12 @@ a chosen range ``"range"``), the instantaneous ``c_e*`` at release
 ``"average-damping-ratio"``, ``"first-swing-damping-ratio"``).
 """
 
+from jointdyn import _face
 from jointdyn.optimize.criteria import CRITERIA, measured, predicted
 from jointdyn.optimize.design import mode_systems, optimize, rank_joints, verify, with_slip_forces
 
 __all__ = ["CRITERIA", "measured", "mode_systems", "optimize", "predicted", "rank_joints", "verify",
            "with_slip_forces"]
+
+
+_face.make_callable(__name__, optimize)

@@ -57,28 +57,11 @@ def _variables(structure: Structure, joints, label: str = "joints"):
     try:
         items = list(joints)
     except TypeError:
-        raise TypeError(f"`joints` must be joint names (or groups of names), got {type(joints).__name__}") from None
+        raise TypeError(f"`{label}` must be joint names (or groups of names), got {type(joints).__name__}") from None
     if not items:
         raise ValueError(f"`{label}` must name at least one joint")
-    known = [joint.name for joint in structure.joints]
-    groups, seen = [], []
-    for item in items:
-        names = [item] if isinstance(item, str) else item
-        try:
-            names = list(names)
-        except TypeError:
-            raise TypeError(f"`{label}` entries must be joint names or sequences of names, got {item!r}") from None
-        if not names:
-            raise ValueError(f"`{label}`: a group must name at least one joint")
-        for name in names:
-            if not isinstance(name, str):
-                raise TypeError(f"`{label}` must hold joint names (str), got {type(name).__name__} {name!r}")
-            if name not in known:
-                raise ValueError(f"`{label}`: unknown joint {name!r}; joints are {known}")
-            if name in seen:
-                raise ValueError(f"`{label}` must not repeat a joint, got {name!r} twice")
-            seen.append(name)
-        groups.append([structure.joint_index(name) for name in names])
+    groups = [structure.joint_indices(item, label) for item in items]
+    structure.joint_indices([structure.joints[j].name for group in groups for j in group], label)  # no repeats
     return groups
 
 

@@ -12,20 +12,21 @@ One driver, :func:`simulate`, and one class per method in :data:`METHODS`:
   scales to many joints (the exact method decomposes once per stick/slip
   pattern). Fourth order in the step with located switches.
 
-A method is a frozen dataclass holding its options, with a class attribute
-``name`` and ``integrate(model, t_end, output_times, modes) -> TimeResponse``
-(called by :func:`simulate` with validated arguments). Both return the same
+A method is an :class:`~jointdyn.simulate.base.Integrator`: a frozen
+dataclass holding its options, with a class attribute ``name`` and
+``integrate(model, t_end, recording) -> TimeResponse`` (called by
+:func:`simulate` with validated arguments; ``recording`` is a
+:class:`~jointdyn.simulate._common.Recording`). All return the same
 :class:`~jointdyn.results.TimeResponse`, so comparing a method with the
 exact one is one loop.
 """
 
 from __future__ import annotations
 
-import numpy as np
-
-from jointdyn import _validate
+from jointdyn import _face, _validate
 from jointdyn.modes import default_t_end
-from jointdyn.simulate import _phase
+from jointdyn.simulate._common import Recording
+from jointdyn.simulate.base import Integrator
 from jointdyn.simulate.exact import Exact
 from jointdyn.simulate.rk4 import RK4
 from jointdyn.simulate.stuck_modal import StuckModal
@@ -34,38 +35,7 @@ from jointdyn.structure import Model
 #: Method names and their classes (default options).
 METHODS = {"exact": Exact, "rk4": RK4, "stuck-modal": StuckModal}
 
-__all__ = ["METHODS", "Exact", "RK4", "StuckModal", "simulate"]
-
-
-def _extrema_dofs(structure, extrema_dofs):
-    """Validated DOF indices whose extrema are tracked (int array)."""
-    n = structure.n_dof
-    if isinstance(extrema_dofs, str):
-        if extrema_dofs != "all":
-            raise ValueError(f"`extrema_dofs` must be 'all' or a sequence of DOF indices or names, got {extrema_dofs!r}")
-        return np.arange(n)
-    try:
-        items = list(extrema_dofs)
-    except TypeError:
-        raise TypeError(
-            f"`extrema_dofs` must be 'all' or a sequence of DOF indices or names, got {type(extrema_dofs).__name__}"
-        ) from None
-    names = {name: i for i, name in enumerate(structure.dof_names)}
-    out = []
-    for item in items:
-        if isinstance(item, str):
-            if item not in names:
-                raise ValueError(f"`extrema_dofs`: no DOF named {item!r}")
-            out.append(names[item])
-        elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
-            if not 0 <= item < n:
-                raise ValueError(f"`extrema_dofs`: DOF index {item} is outside [0, {n - 1}]")
-            out.append(int(item))
-        else:
-            raise TypeError(f"`extrema_dofs` entries must be DOF indices (int) or names (str), got {item!r}")
-    if len(set(out)) != len(out):
-        raise ValueError("`extrema_dofs` must not repeat a DOF")
-    return np.array(sorted(out), dtype=int)
+__all__ = ["METHODS", "Exact", "Integrator", "RK4", "Recording", "StuckModal", "simulate"]
 
 
 def simulate(model: Model, t_end: float | None = None, method="exact", output_times=None, modes=None,
@@ -128,19 +98,8 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
     t_end = default_t_end(model.structure) if t_end is None else _validate.positive("t_end", t_end)
     solver = _validate.method("method", method, METHODS, "time integration")
     model.structure.joint_elements()  # TypeError for a joint without a force law
-    n = model.structure.n_dof
-    if output_times is not None:
-        output_times = _validate.finite_array("output_times", output_times, ndim=1)
-        if output_times.size and (output_times[0] < 0.0 or output_times[-1] > t_end):
-            raise ValueError(f"`output_times` must lie in [0, t_end] = [0, {t_end}]")
-        if np.any(np.diff(output_times) <= 0.0):
-            raise ValueError("`output_times` must be strictly increasing")
-        output_times = np.array(output_times)
-    if modes is not None:
-        modes = _validate.finite_array("modes", modes)
-        if modes.ndim == 1:
-            modes = modes.reshape(n, 1) if modes.size == n else modes
-        if modes.ndim != 2 or modes.shape[0] != n:
-            raise ValueError(f"`modes` must have shape (n_dof, n_modes) = ({n}, n_modes), got {modes.shape}")
-    tracked = _extrema_dofs(model.structure, extrema_dofs)
-    return solver.integrate(model, t_end, output_times, modes, tracked)
+    recording = Recording.of(model.structure, t_end, output_times, modes, extrema_dofs)
+    return solver.integrate(model, t_end, recording)
+
+
+_face.make_callable(__name__, simulate)

@@ -18,16 +18,16 @@ import scipy.linalg
 import scipy.optimize
 
 from jointdyn import _validate
-from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
-from jointdyn.simulate import _phase
+from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
+from jointdyn.simulate import _common, _phase
 from jointdyn.simulate._phase import EPS
-from jointdyn.structure import Structure
+from jointdyn.simulate.base import Integrator
 
 _TAYLOR_ORDERS = 4  # derivatives 0..3 of a velocity-type quantity
 
 
 @dataclass(frozen=True)
-class Exact:
+class Exact(Integrator):
     """Event-driven integration with closed-form phases (the reference).
 
     Parameters
@@ -131,13 +131,9 @@ class Exact:
         if floor >= 1.0:
             raise ValueError(f"`extrema_floor` must be below 1, got {floor}")
 
-    def integrate(self, model, t_end: float, output_times=None, modes=None, extrema_dofs=None) -> TimeResponse:
-        """Integrate `model` from release to `t_end`.
-
-        Called by :func:`jointdyn.simulate.simulate`, which validates the
-        arguments; see there.
-        """
-        return _ExactRun(self, model, t_end, output_times, modes, extrema_dofs).run()
+    def integrate(self, model, t_end: float, recording) -> TimeResponse:
+        """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
+        return _ExactRun(self, model, t_end, recording).run()
 
 
 def _taylor_sign(terms, tolerance, ratio):
@@ -172,101 +168,34 @@ def _taylor_sign(terms, tolerance, ratio):
     return signs
 
 
-class _ExactRun:
+class _ExactRun(_common.Run):
     """One integration: state, cache and collected output."""
 
-    def __init__(self, method: Exact, model, t_end, output_times, modes, extrema_dofs=None):
-        self.method = method
-        self.model = model
-        self.original = model.structure
-        self.t_end = float(t_end)
-        self.n_dof = self.original.n_dof
-        self._reduce(model)
-        structure = self.structure  # internal coordinates (see _reduce)
+    def __init__(self, method: Exact, model, t_end, recording: _common.Recording):
+        super().__init__(method, model, t_end, recording)
+        self.coordinates = _common.decouple(self.original, model.initial_displacement)
+        structure = self.structure = self.coordinates.structure  # internal coordinates
         self.joints = structure.joint_elements()
         self.n = structure.n_dof
         self.nj = self.joints.n_elements
-        self.modes = None if modes is None else np.asarray(modes, dtype=float)
-        n_modes = 0 if self.modes is None else self.modes.shape[1]
-        self.tracked = np.arange(self.n_dof) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
-        self.n_tracked = self.tracked.size
-        self.n_signals = self.n_tracked + n_modes
-        blocks = [self.original.connections.reshape(self.nj, self.n_dof), np.eye(self.n_dof)[self.tracked]]
-        if self.modes is not None:
-            blocks.append(self.modes.T @ self.original.mass)
-        physical_rows = np.vstack(blocks)  # L: stretches, DOFs, modal coordinates
-        self.rows = physical_rows @ self.basis  # acting on internal coordinates
-        self.row_offset = physical_rows @ self.offset  # constant part of L x (zero for stretches)
+        self.n_signals = recording.n_signals
+        # L: element stretches, then the tracked DOFs and modal coordinates
+        physical_rows = np.vstack([self.original.joint_elements().connections, recording.signal_rows(self.original.mass)])
+        self.rows = physical_rows @ self.coordinates.basis  # acting on internal coordinates
+        self.row_offset = physical_rows @ self.coordinates.offset  # constant part of L x (zero for stretches)
         self.n_rows = self.rows.shape[0]
         self.row_norm = np.sum(np.abs(self.rows), axis=1)
-        mass = structure.mass
-        self.mass_factor = np.linalg.cholesky(mass)
+        self.mass_factor = np.linalg.cholesky(structure.mass)
         self.inverse_mass = scipy.linalg.cho_solve((self.mass_factor, True), np.eye(self.n))
-        self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
         self.cache = {}
         self.n_factorizations = 0
         self.n_fallback_phases = 0
-        stuck = structure.stuck_stiffness()
-        squares = scipy.linalg.eigvalsh(stuck, mass)
-        top = float(np.max(squares))
-        if top > 0:
-            omega = math.sqrt(top)
-        else:
-            rates = np.abs(scipy.linalg.eigvals(structure.damping, mass))
-            omega = float(np.max(rates)) if np.max(rates) > 0 else 1.0
-        self.omega_ref = omega
-        self.tau_ref = 1.0 / omega
+        self.omega_ref = _common.fastest_rate(structure)
+        self.tau_ref = 1.0 / self.omega_ref
         # displacement scale of the motion (round-off levels, extrema floor)
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
         self.amplitude_ref = self.x_ref
         self.equilibrium = _phase.StuckEquilibrium(structure, self.joints)
-
-    def _reduce(self, model):
-        """Remove the motions that nothing acts on.
-
-        Directions ``u`` with ``K u = C u = 0`` and ``b_j @ u = 0`` for every
-        joint (undamped rigid-body modes that the joints cannot load) are
-        decoupled: ``u^T M x'' = 0``, so with zero initial velocity their
-        mass-weighted coordinate keeps its initial value. Writing
-        ``x = offset + Q eta`` with ``Q`` spanning the mass-orthogonal
-        complement leaves a structure without such modes, whose phases are
-        not defective. (Otherwise every phase of a free-free structure would
-        need the matrix-exponential path.)
-        """
-        structure = self.original
-        n = structure.n_dof
-        x0 = np.array(model.initial_displacement, dtype=float)
-        blocks = [
-            block / np.max(np.abs(block))
-            for block in (structure.stiffness, structure.damping, structure.connections.reshape(-1, n))
-            if block.size and np.any(block)
-        ]
-        free = scipy.linalg.null_space(np.vstack(blocks), rcond=1e-12) if blocks else np.eye(n)
-        if free.shape[1] == 0 or free.shape[1] == n:
-            self.basis = np.eye(n)
-            self.offset = np.zeros(n)
-            self.structure = structure
-            self.x0 = x0
-            return
-        mass = structure.mass
-        basis = scipy.linalg.null_space(free.T @ mass)
-        reduced_mass = basis.T @ mass @ basis
-        eta0 = np.linalg.solve(reduced_mass, basis.T @ mass @ x0)
-        self.basis = basis
-        self.offset = x0 - basis @ eta0
-
-        def sym(matrix):
-            return 0.5 * (matrix + matrix.T)
-
-        self.structure = Structure(
-            mass=sym(reduced_mass),
-            stiffness=sym(basis.T @ structure.stiffness @ basis),
-            damping=sym(basis.T @ structure.damping @ basis),
-            joints=structure.joints,
-            connections=structure.connections.reshape(-1, n) @ basis,
-            name=structure.name,
-        )
-        self.x0 = eta0
 
     # -- linear systems ----------------------------------------------------
     def _propagator(self, pattern):
@@ -380,14 +309,10 @@ class _ExactRun:
         start_clock = time.perf_counter()
         structure = self.structure
         joints = self.joints
-        nj = self.nj
-        x = np.array(self.x0, dtype=float)
+        x = np.array(self.coordinates.x0, dtype=float)
         v = np.zeros(self.n)
-        sliders = structure.release_sliders(x) if nj else np.zeros(0)
+        sliders = joints.release(x)
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
-        self.ext_times = [[] for _ in range(self.n_signals)]
-        self.ext_values = [[] for _ in range(self.n_signals)]
-        self.history = [] if self.output_times is not None else None
         events = []
         viscous = 0.0
         friction = 0.0
@@ -415,7 +340,7 @@ class _ExactRun:
             certified = None
             if not np.any(pattern):
                 certified = self.equilibrium.certify(x, v, sliders)
-            tau, certified, carry = self._search(prop, phase, t, pattern, sliders, carry, certified, x, v)
+            tau, certified, carry = _PhaseScan(self, prop, phase, t, pattern, sliders, x, v).run(carry, certified)
             x1, v1 = prop.state(phase, tau)
             viscous += prop.viscous(phase, tau)
             slipping = np.flatnonzero(pattern)
@@ -448,77 +373,26 @@ class _ExactRun:
             if flipped.size:
                 values = self.rows[self.nj + flipped] @ x + self.row_offset[self.nj + flipped]
                 for i, value in zip(flipped, values):
-                    self.ext_times[i].append(t)
-                    self.ext_values[i].append(float(value))
+                    self.log.add(i, t, value)
             carry = np.where(signs != 0, signs, carry)
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
-        extrema = per_dof(self.n_dof, self.tracked, [self._extrema(i) for i in range(self.n_tracked)])
-        modal = None
-        if self.modes is not None:
-            modal = tuple(self._extrema(i) for i in range(self.n_tracked, self.n_signals))
-        time_, displacement, velocity = self._history_arrays()
         if rest_position is not None:
-            rest_position = self.offset + self.basis @ rest_position
-            rest_position.setflags(write=False)
-        final_sliders = np.array(sliders, dtype=float)
-        final_sliders.setflags(write=False)
-        result = TimeResponse(
-            method=self.method.name,
-            dof_names=self.original.dof_names,
-            t_end=self.t_end,
-            extrema=extrema,
-            events=tuple(events),
-            rest_position=rest_position,
-            final_sliders=final_sliders,
-            energy=energy,
-            time=time_,
-            displacement=displacement,
-            velocity=velocity,
-            modal_extrema=modal,
-            n_steps=n_phases,
-            wall_time_s=time.perf_counter() - start_clock,
-            diagnostics={
-                "n_factorizations": self.n_factorizations,
-                "n_patterns": len(self.cache),
-                "n_fallback_phases": self.n_fallback_phases,
-            },
-        )
-        return result
-
-    def _extrema(self, i) -> Extrema:
-        times = np.array(self.ext_times[i], dtype=float)
-        values = np.array(self.ext_values[i], dtype=float)
-        order = np.argsort(times, kind="stable")
-        times, values = times[order], values[order]
-        times.setflags(write=False)
-        values.setflags(write=False)
-        return Extrema(times=times, values=values)
+            rest_position = self.coordinates.physical(rest_position)
+        diagnostics = {"n_factorizations": self.n_factorizations, "n_patterns": len(self.cache),
+                       "n_fallback_phases": self.n_fallback_phases}
+        return self.response(events, rest_position, sliders, energy, n_phases, time.perf_counter() - start_clock,
+                             diagnostics)
 
     def _store_history(self, prop, phase, t0, tau, final):
         if self.history is None:
             return
-        out = self.output_times
-        lo = np.searchsorted(out, t0, side="left")
-        hi = np.searchsorted(out, t0 + tau, side="right" if final else "left")
+        lo, hi = self.history.pending(t0, t0 + tau, final)
         if hi <= lo:
             return
-        local = np.clip(out[lo:hi] - t0, 0.0, tau)
+        local = np.clip(self.history.times[lo:hi] - t0, 0.0, tau)
         x, v = prop.states(phase, local)
-        self.history.append((lo, hi, self.offset[:, None] + self.basis @ x, self.basis @ v))
-
-    def _history_arrays(self):
-        if self.history is None:
-            return None, None, None
-        out = self.output_times
-        displacement = np.full((self.n_dof, out.size), np.nan)
-        velocity = np.full((self.n_dof, out.size), np.nan)
-        for lo, hi, x, v in self.history:
-            displacement[:, lo:hi] = x
-            velocity[:, lo:hi] = v
-        for array in (out, displacement, velocity):
-            array.setflags(write=False)
-        return out, displacement, velocity
+        self.history.fill(lo, hi, self.coordinates.physical(x), self.coordinates.basis @ v)
 
     # -- sampling and root finding -----------------------------------------
     def _grid(self, prop, tau_max):
@@ -555,53 +429,80 @@ class _ExactRun:
             k += block
             block = min(2 * block, 4096)
 
-    def _search(self, prop, phase, t0, pattern, sliders, carry, certified, x0, v0):
-        """Find the end of the phase starting at `t0`; record the extrema in it.
 
-        Returns ``(tau_end, certified, carry)``: the phase length, the rest
-        position if the no-slip certificate holds, the extremum signs at the end.
-        """
-        joints = self.joints
-        nj = self.nj
-        n_rows = self.n_rows
-        tau_max = self.t_end - t0
-        noise, ratio = self._scales(t0, x0, v0, prop.condition)
+class _PhaseScan:
+    """The search of one phase for its end (the first stick/slip switch, or `t_end`), recording its extrema.
+
+    What the search shares: the propagator and the phase's start, the switch
+    functions ``value = alpha * obs[val] + beta`` (stuck joints:
+    ``muN -+ f_j``; slipping joints: ``s_j b_j @ v``) with their round-off
+    levels, and the extremum signals (DOF and modal velocities). Observation
+    stack: order 0 of the stretch rows, order 1 of all rows, order 2 of all
+    rows (:meth:`observe`).
+    """
+
+    def __init__(self, owner: "_ExactRun", prop, phase, t0, pattern, sliders, x0, v0):
+        self.owner, self.prop, self.phase, self.t0 = owner, prop, phase, t0
+        self.pattern, self.sliders = pattern, sliders
+        joints = owner.joints
+        nj = owner.nj
+        n_rows = owner.n_rows
+        self.tau_max = owner.t_end - t0
+        noise, self.ratio = owner._scales(t0, x0, v0, prop.condition)
         # -- switch functions: value = alpha * obs[idx] + beta ---------------
         stuck = np.flatnonzero(pattern == 0)
         slip = np.flatnonzero(pattern != 0)
-        sw_row = np.concatenate([stuck, stuck, slip]).astype(int)
-        sw_order = np.concatenate([np.zeros(2 * stuck.size, dtype=int), np.ones(slip.size, dtype=int)])
+        self.sw_row = np.concatenate([stuck, stuck, slip]).astype(int)
+        self.sw_order = np.concatenate([np.zeros(2 * stuck.size, dtype=int), np.ones(slip.size, dtype=int)])
         kd = joints.stiffness
-        sw_alpha = np.concatenate([-kd[stuck], kd[stuck], pattern[slip].astype(float)])
-        sw_beta = np.concatenate(
+        self.sw_alpha = np.concatenate([-kd[stuck], kd[stuck], pattern[slip].astype(float)])
+        self.sw_beta = np.concatenate(
             [
                 joints.slip_force[stuck] + kd[stuck] * sliders[stuck],
                 joints.slip_force[stuck] - kd[stuck] * sliders[stuck],
                 np.zeros(slip.size),
             ]
         )
-        # observation stack: [order 0 of stretch rows; order 1 all rows; order 2 all rows]
-        sw_val = np.where(sw_order == 0, sw_row, nj + sw_row)
-        sw_der = np.where(sw_order == 0, nj + sw_row, nj + n_rows + sw_row)
-        ex_row = nj + np.arange(self.n_signals)
-        ex_val = nj + ex_row
-        ex_der = nj + n_rows + ex_row
-        ex_noise = noise * self.row_norm[ex_row]
-        sw_noise = np.concatenate(
+        self.sw_val = np.where(self.sw_order == 0, self.sw_row, nj + self.sw_row)
+        self.sw_der = np.where(self.sw_order == 0, nj + self.sw_row, nj + n_rows + self.sw_row)
+        self.ex_row = nj + np.arange(owner.n_signals)
+        self.ex_val = nj + self.ex_row
+        self.ex_der = nj + n_rows + self.ex_row
+        self.ex_noise = noise * owner.row_norm[self.ex_row]
+        self.sw_noise = np.concatenate(
             [
-                np.tile(self._force_noise(x0, sliders, prop.condition)[stuck], 2),
-                noise * self.row_norm[slip],
+                np.tile(owner._force_noise(x0, sliders, prop.condition)[stuck], 2),
+                noise * owner.row_norm[slip],
             ]
         )
-        requests = [(0, slice(0, nj)), (1, slice(None)), (2, slice(None))]
+        self.requests = [(0, slice(0, nj)), (1, slice(None)), (2, slice(None))]
 
-        def observe(times):
-            return np.vstack(prop.observe_many(phase, times, requests))
+    def observe(self, times):
+        """The observation stack at phase-local `times` (rows as in the class docstring)."""
+        return np.vstack(self.prop.observe_many(self.phase, times, self.requests))
 
-        first = observe(np.array([0.0]))
+    def run(self, carry, certified):
+        """Find the end of the phase; record the extrema in it.
+
+        Parameters
+        ----------
+        carry : ndarray of int
+            Signs of the extremum signals just after the start (0: unknown).
+        certified : ndarray or None
+            The rest position if the no-slip certificate already holds.
+
+        Returns
+        -------
+        ``(tau_end, certified, carry)``: the phase length, the rest position
+        if the no-slip certificate holds, the extremum signs at the end.
+        """
+        owner, prop, phase, t0 = self.owner, self.prop, self.phase, self.t0
+        tau_max, ratio, sliders = self.tau_max, self.ratio, self.sliders
+        sw_beta = self.sw_beta
+        first = self.observe(np.array([0.0]))
         prev_t = 0.0
-        prev_sw = sw_alpha * first[sw_val, 0] + sw_beta
-        prev_swd = sw_alpha * first[sw_der, 0]
+        prev_sw = self.sw_alpha * first[self.sw_val, 0] + sw_beta
+        prev_swd = self.sw_alpha * first[self.sw_der, 0]
         # Functions at zero (to round-off) when the phase starts: the pattern
         # choice found that they do not decrease, to the resolution of their
         # Taylor terms. A joint that sits at its slip force with a force rate
@@ -610,62 +511,57 @@ class _ExactRun:
         # the limit later. So such a function is shifted to start at its
         # round-off level: the switch is where it falls that far below its
         # start value (and below zero).
-        level = sw_noise + np.abs(prev_swd) * ratio * self.tau_ref
+        level = self.sw_noise + np.abs(prev_swd) * ratio * owner.tau_ref
         start_ambiguous = prev_sw <= level
-        sw_beta = sw_beta + np.where(start_ambiguous, np.maximum(-prev_sw, 0.0) + level, 0.0)
+        sw_beta = self.sw_beta = sw_beta + np.where(start_ambiguous, np.maximum(-prev_sw, 0.0) + level, 0.0)
         prev_sw = np.where(start_ambiguous, np.maximum(prev_sw, 0.0) + level, prev_sw)
         prev_swd = np.where(start_ambiguous, np.abs(prev_swd), prev_swd)
         prev_ex = carry.astype(float)  # sign at t0+ (0: unknown)
-        prev_exd = first[ex_der, 0]
-        prev_ex_mag = np.abs(first[ex_val, 0])
+        prev_exd = first[self.ex_der, 0]
+        prev_ex_mag = np.abs(first[self.ex_val, 0])
         ex_sign = carry.copy()
         switches_on = certified is None
         extrema_on = True
-        all_stuck = not np.any(pattern)
+        all_stuck = not np.any(self.pattern)
         check_certificate = (
-            switches_on and all_stuck and self.equilibrium.available and bool(np.any(self.structure.damping))
+            switches_on and all_stuck and owner.equilibrium.available and bool(np.any(owner.structure.damping))
         )
-        for times in self._grid(prop, tau_max):
-            obs = observe(times)
+        for times in owner._grid(prop, tau_max):
+            obs = self.observe(times)
             stop_tau = None
             stop_interval = None
-            if switches_on and sw_row.size:
-                values = sw_alpha[:, None] * obs[sw_val] + sw_beta[:, None]
-                derivs = sw_alpha[:, None] * obs[sw_der]
+            if switches_on and self.sw_row.size:
+                values = self.sw_alpha[:, None] * obs[self.sw_val] + sw_beta[:, None]
+                derivs = self.sw_alpha[:, None] * obs[self.sw_der]
                 left_v = np.column_stack([prev_sw, values[:, :-1]])
                 left_d = np.column_stack([prev_swd, derivs[:, :-1]])
                 left_t = np.concatenate([[prev_t], times[:-1]])
                 cross = (left_v > 0) & (values <= 0)
                 tangent = (left_v > 0) & (values > 0) & (left_d < 0) & (derivs > 0)
                 tangent[:, 0] &= ~start_ambiguous
-                found = self._first_switch(
-                    prop, phase, t0, cross, tangent, left_t, times, left_v, values, left_d, derivs,
-                    sw_row, sw_order, sw_alpha, sw_beta,
-                )
+                found = self._first_switch(cross, tangent, left_t, times, left_v, values, left_d, derivs)
                 if found is not None:
                     stop_tau, stop_interval = found
             if stop_tau is not None:
-                end_obs = observe(np.array([stop_tau]))
+                end_obs = self.observe(np.array([stop_tau]))
                 cut = stop_interval
                 times_ex = np.append(times[:cut], stop_tau)
                 obs_ex = np.column_stack([obs[:, :cut], end_obs])
-                end_value = end_obs[ex_val, 0]
-                end_slope = end_obs[ex_der, 0]
-                ambiguous_end = np.abs(end_value) <= ex_noise + np.abs(end_slope) * 16 * EPS * max(
-                    t0 + stop_tau, self.tau_ref
+                end_value = end_obs[self.ex_val, 0]
+                end_slope = end_obs[self.ex_der, 0]
+                ambiguous_end = np.abs(end_value) <= self.ex_noise + np.abs(end_slope) * 16 * EPS * max(
+                    t0 + stop_tau, owner.tau_ref
                 )
             else:
                 times_ex, obs_ex = times, obs
                 ambiguous_end = None
             if extrema_on:
                 ex_sign, prev_ex, prev_exd, prev_ex_mag = self._extrema_block(
-                    prop, phase, t0, prev_t, prev_ex, prev_exd, prev_ex_mag, times_ex, obs_ex,
-                    ex_row, ex_val, ex_der, ex_noise, ambiguous_end,
-                )
+                    prev_t, prev_ex, prev_exd, prev_ex_mag, times_ex, obs_ex, ambiguous_end)
             if stop_tau is not None:
                 return stop_tau, None, ex_sign
             prev_t = times[-1]
-            if switches_on and sw_row.size:
+            if switches_on and self.sw_row.size:
                 prev_sw = values[:, -1]
                 prev_swd = derivs[:, -1]
                 start_ambiguous = np.zeros_like(start_ambiguous)
@@ -674,20 +570,18 @@ class _ExactRun:
                 break
             if check_certificate:
                 xb, vb = prop.state(phase, tau_b)
-                certified = self.equilibrium.certify(xb, vb, sliders)
+                certified = owner.equilibrium.certify(xb, vb, sliders)
                 if certified is not None:
                     switches_on = False
                     check_certificate = False
             if not switches_on and extrema_on and certified is not None:
-                if prop.decay_bound(phase, tau_b) < self.method.extrema_floor * self.amplitude_ref:
+                if prop.decay_bound(phase, tau_b) < owner.method.extrema_floor * owner.amplitude_ref:
                     extrema_on = False
                     break
         return tau_max, certified, ex_sign
 
-    def _first_switch(
-        self, prop, phase, t0, cross, tangent, left_t, right_t, left_v, right_v, left_d, right_d,
-        sw_row, sw_order, sw_alpha, sw_beta,
-    ):
+
+    def _first_switch(self, cross, tangent, left_t, right_t, left_v, right_v, left_d, right_d):
         """Earliest switch in the block, or None: ``(tau, interval index)``.
 
         `cross` marks sign changes between samples, `tangent` local minima of
@@ -696,6 +590,8 @@ class _ExactRun:
         derivative); those at or below zero become brackets. The crossings of
         the earliest interval are then located with ``brentq``.
         """
+        prop, phase, t0 = self.prop, self.phase, self.t0
+        sw_row, sw_order, sw_alpha, sw_beta = self.sw_row, self.sw_order, self.sw_alpha, self.sw_beta
         cross = cross.copy()
         right_end = np.broadcast_to(right_t, cross.shape).copy()
         tangent = tangent & ~cross
@@ -717,7 +613,7 @@ class _ExactRun:
                 + (sigma**3 - sigma**2) * db,
                 axis=0,
             )
-            rate = max(prop.max_rate, self.omega_ref)
+            rate = max(prop.max_rate, self.owner.omega_ref)
             error = 10.0 * (width * rate) ** 2 * np.abs(db - da) / 384.0
             keep = estimate <= 0.5 * np.minimum(fa, fb) + error
             funcs, intervals = funcs[keep], intervals[keep]
@@ -773,11 +669,10 @@ class _ExactRun:
             return best, interval
         return None
 
-    def _extrema_block(
-        self, prop, phase, t0, prev_t, prev_sign, prev_der, prev_mag, times, obs,
-        ex_row, ex_val, ex_der, ex_noise, ambiguous_end,
-    ):
+    def _extrema_block(self, prev_t, prev_sign, prev_der, prev_mag, times, obs, ambiguous_end):
         """Locate the extrema in one block; returns the updated left-state."""
+        prop, phase, t0 = self.prop, self.phase, self.t0
+        ex_row, ex_val, ex_der, ex_noise = self.ex_row, self.ex_val, self.ex_der, self.ex_noise
         values = obs[ex_val]
         derivs = obs[ex_der]
         signs = np.where(values > 0, 1.0, -1.0)
@@ -801,9 +696,7 @@ class _ExactRun:
         b = times[interval_idx]
         if np.any(tangent):
             ts, ti = np.nonzero(tangent)
-            t_min = self._refine(
-                prop, phase, t0, ex_row[ts], left_t[ti], times[ti], left_der[ts, ti], derivs[ts, ti], 2
-            )
+            t_min = self._refine(ex_row[ts], left_t[ti], times[ti], left_der[ts, ti], derivs[ts, ti], 2)
             v_min = prop.observe_pairs(phase, t_min, 1, ex_row[ts])
             split = (np.sign(v_min) != left_sign[ts, ti]) & (np.abs(v_min) > ex_noise[ts])
             if np.any(split):
@@ -828,17 +721,18 @@ class _ExactRun:
                         break
             keep = fa * fb <= 0
             signal_idx, a, b, fa, fb = signal_idx[keep], a[keep], b[keep], fa[keep], fb[keep]
-            roots = self._refine(prop, phase, t0, ex_row[signal_idx], a, b, fa, fb, 1)
-            root_values = prop.observe_pairs(phase, roots, 0, ex_row[signal_idx]) + self.row_offset[ex_row[signal_idx]]
+            roots = self._refine(ex_row[signal_idx], a, b, fa, fb, 1)
+            root_values = (prop.observe_pairs(phase, roots, 0, ex_row[signal_idx])
+                           + self.owner.row_offset[ex_row[signal_idx]])
             for i, tau, value in zip(signal_idx, roots, root_values):
-                self.ext_times[i].append(t0 + float(tau))
-                self.ext_values[i].append(float(value))
+                self.owner.log.add(i, t0 + float(tau), value)
         return signs[:, -1], signs[:, -1], derivs[:, -1], np.abs(values[:, -1])
 
-    def _refine(self, prop, phase, t0, rows, a, b, fa, fb, order):
+    def _refine(self, rows, a, b, fa, fb, order):
         """Vectorised roots of the ``order``-th derivative of `rows` in ``[a, b]``."""
+        prop, phase = self.prop, self.phase
 
         def evaluate(t, index):
             return prop.observe_pairs(phase, t, (order, order + 1), rows[index])
 
-        return _phase.refine_roots(evaluate, a, b, fa, fb, 4 * EPS * (t0 + np.abs(b)) + 1e-300)
+        return _phase.refine_roots(evaluate, a, b, fa, fb, 4 * EPS * (self.t0 + np.abs(b)) + 1e-300)

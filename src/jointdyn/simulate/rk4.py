@@ -17,13 +17,14 @@ import numpy as np
 import scipy.linalg
 
 from jointdyn import _validate
-from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
-from jointdyn.simulate import _phase
+from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
+from jointdyn.simulate import _common, _phase
 from jointdyn.simulate._phase import EPS
+from jointdyn.simulate.base import Integrator
 
 
 @dataclass(frozen=True)
-class RK4:
+class RK4(Integrator):
     """Fixed-step classical 4th-order Runge-Kutta on ``(x, v)``.
 
     Parameters
@@ -71,7 +72,7 @@ class RK4:
             object.__setattr__(self, "dt", _validate.positive("dt", self.dt))
 
     def default_dt(self, structure) -> float:
-        """1/200 of the shortest stuck period of `structure` (time)."""
+        """1/200 of the shortest stuck period of `structure` (time); without stiffness 1/200 of the fastest damping time."""
         stuck = structure.stuck_stiffness()
         top = float(np.max(scipy.linalg.eigvalsh(stuck, structure.mass)))
         if top > 0:
@@ -80,12 +81,8 @@ class RK4:
         rate = float(np.max(rates))
         return 1.0 / (200.0 * rate) if rate > 0 else math.inf
 
-    def integrate(self, model, t_end: float, output_times=None, modes=None, extrema_dofs=None) -> TimeResponse:
-        """Integrate `model` from release to `t_end`.
-
-        Called by :func:`jointdyn.simulate.simulate`, which validates the
-        arguments; see there.
-        """
+    def integrate(self, model, t_end: float, recording) -> TimeResponse:
+        """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
         start_clock = time.perf_counter()
         structure = model.structure
         joints = structure.joint_elements()
@@ -106,14 +103,10 @@ class RK4:
             force = np.clip(kd * (b @ x - sliders), -slip_force, slip_force)
             return -(linear @ np.concatenate([x, v])) - joint_load @ force
 
-        tracked = np.arange(n) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
-        signal_rows = np.eye(n)[tracked]
-        if modes is not None:
-            signal_rows = np.vstack([signal_rows, np.asarray(modes).T @ mass])
-        n_signals = signal_rows.shape[0]
+        signal_rows = recording.signal_rows(mass)
         x = np.array(model.initial_displacement, dtype=float)
         v = np.zeros(n)
-        sliders = structure.release_sliders(x) if joints.n_elements else np.zeros(0)
+        sliders = joints.release(x)
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         a = acceleration(x, v, sliders)
         stuck_squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), mass)
@@ -123,7 +116,7 @@ class RK4:
         last_sign = np.sign(signal_rows @ a)
         brackets = []  # (t0, signal, s0, s1, d0, d1, dd0, dd1)
         outputs = []
-        out = None if output_times is None else np.asarray(output_times, dtype=float)
+        out = recording.times
         next_out = 0
         if out is not None:
             while next_out < out.size and out[next_out] <= 0.0:
@@ -184,45 +177,15 @@ class RK4:
                     outputs.append((next_out, t0, h, x, v, a, x_new, v_new, a_new))
                     next_out += 1
             x, v, a = x_new, v_new, a_new
-        extrema_times, extrema_values = _locate_extrema(brackets, h, n_signals)
+        run = _common.Run(self, model, t_end, recording)
+        _locate_extrema(brackets, h, run.log)
+        _fill_history(run.history, outputs, n)
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
         rest_position = None
         if not np.any(moving):
             rest_position = _phase.StuckEquilibrium(structure, joints).certify(x, v, sliders)
-            if rest_position is not None:
-                rest_position.setflags(write=False)
-        extrema = per_dof(n, tracked, [_freeze(extrema_times[i], extrema_values[i]) for i in range(tracked.size)])
-        modal = None
-        if modes is not None:
-            modal = tuple(_freeze(extrema_times[i], extrema_values[i]) for i in range(tracked.size, n_signals))
-        time_, displacement, velocity = _history(out, outputs, n)
-        final_sliders = np.array(sliders, dtype=float)
-        final_sliders.setflags(write=False)
-        return TimeResponse(
-            method=self.name,
-            dof_names=structure.dof_names,
-            t_end=t_end,
-            extrema=extrema,
-            events=tuple(events),
-            rest_position=rest_position,
-            final_sliders=final_sliders,
-            energy=energy,
-            time=time_,
-            displacement=displacement,
-            velocity=velocity,
-            modal_extrema=modal,
-            n_steps=n_steps,
-            wall_time_s=time.perf_counter() - start_clock,
-        )
-
-
-def _freeze(times, values) -> Extrema:
-    times = np.array(times, dtype=float)
-    values = np.array(values, dtype=float)
-    times.setflags(write=False)
-    values.setflags(write=False)
-    return Extrema(times=times, values=values)
+        return run.response(events, rest_position, sliders, energy, n_steps, time.perf_counter() - start_clock)
 
 
 def _quintic(h, s0, s1, d0, d1, dd0, dd1):
@@ -248,12 +211,10 @@ def _poly(c, sigma, derivative=0):
     return np.sum(factor * c[2:] * sigma[None, :] ** (powers[2:, None] - 2), axis=0)
 
 
-def _locate_extrema(brackets, h, n_signals):
-    """Critical points of the quintic interpolants inside the bracketing steps."""
-    times = [[] for _ in range(n_signals)]
-    values = [[] for _ in range(n_signals)]
+def _locate_extrema(brackets, h, log: _common.ExtremaLog) -> None:
+    """Critical points of the quintic interpolants inside the bracketing steps, added to `log`."""
     if not brackets:
-        return times, values
+        return
     data = np.array(brackets, dtype=float)
     t0, signal = data[:, 0], data[:, 1].astype(int)
     c = _quintic(h, *data[:, 2:].T)
@@ -267,26 +228,18 @@ def _locate_extrema(brackets, h, n_signals):
     sigma = _phase.refine_roots(evaluate, np.zeros(len(data)), ones, fa, fb, 4 * EPS)
     value = _poly(c, sigma)
     for i, t, x in zip(signal, t0 + sigma * h, value):
-        times[i].append(float(t))
-        values[i].append(float(x))
-    return times, values
+        log.add(i, t, x)
 
 
-def _history(out, outputs, n):
-    if out is None:
-        return None, None, None
-    displacement = np.full((n, out.size), np.nan)
-    velocity = np.full((n, out.size), np.nan)
-    if outputs:
-        index = np.array([o[0] for o in outputs])
-        t0 = np.array([o[1] for o in outputs])
-        h = outputs[0][2]
-        sigma = (out[index] - t0) / h
-        for dof in range(n):
-            c = _quintic(h, *(np.array([o[3 + m][dof] for o in outputs]) for m in (0, 3, 1, 4, 2, 5)))
-            displacement[dof, index] = _poly(c, sigma)
-            velocity[dof, index] = _poly(c, sigma, 1) / h
-    time_ = np.array(out)
-    for array in (time_, displacement, velocity):
-        array.setflags(write=False)
-    return time_, displacement, velocity
+def _fill_history(history: _common.History | None, outputs, n) -> None:
+    """The time history at the output times on each step's quintic Hermite interpolant."""
+    if history is None or not outputs:
+        return
+    index = np.array([o[0] for o in outputs])
+    t0 = np.array([o[1] for o in outputs])
+    h = outputs[0][2]
+    sigma = (history.times[index] - t0) / h
+    for dof in range(n):
+        c = _quintic(h, *(np.array([o[3 + m][dof] for o in outputs]) for m in (0, 3, 1, 4, 2, 5)))
+        history.displacement[dof, index] = _poly(c, sigma)
+        history.velocity[dof, index] = _poly(c, sigma, 1) / h

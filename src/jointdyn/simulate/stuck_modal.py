@@ -28,9 +28,10 @@ import numpy as np
 import scipy.linalg
 
 from jointdyn import _validate
-from jointdyn.results import EnergyAccount, Extrema, JointEvent, TimeResponse, per_dof
-from jointdyn.simulate import _phase
+from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
+from jointdyn.simulate import _common, _phase
 from jointdyn.simulate._phase import EPS
+from jointdyn.simulate.base import Integrator
 from jointdyn.structure import JointElements, Structure
 
 #: Above this condition number (1-norm) of the stuck system's eigenvector
@@ -61,7 +62,7 @@ _SERIES_RADIUS = np.array([(1e-24 * math.factorial(n)) ** (1.0 / n) if n else 0.
 
 
 @dataclass(frozen=True)
-class StuckModal:
+class StuckModal(Integrator):
     """Fixed steps, exact in the stuck modes, sliders held polynomially (method ``"stuck-modal"``).
 
     Parameters
@@ -217,14 +218,10 @@ class StuckModal:
         rate = float(np.max(rates))
         return 1.0 / (DEFAULT_STEPS_PER_PERIOD * rate) if rate > 0 else math.inf
 
-    def integrate(self, model, t_end: float, output_times=None, modes=None, extrema_dofs=None) -> TimeResponse:
-        """Integrate `model` from release to `t_end`.
-
-        Called by :func:`jointdyn.simulate.simulate`, which validates the
-        arguments; see there.
-        """
+    def integrate(self, model, t_end: float, recording) -> TimeResponse:
+        """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
         start_clock = time.perf_counter()  # the decomposition counts in the wall time
-        return _StuckModalRun(self, model, t_end, output_times, modes, extrema_dofs).run(start_clock)
+        return _StuckModalRun(self, model, t_end, recording).run(start_clock)
 
 
 # --------------------------------------------------------------------------
@@ -279,58 +276,6 @@ def phi_functions(z, order: int) -> np.ndarray:
 # --------------------------------------------------------------------------
 # coordinates
 # --------------------------------------------------------------------------
-def _symmetric(matrix):
-    return 0.5 * (matrix + matrix.T)
-
-
-def _decoupled(structure: Structure, x0):
-    """``(basis, offset, internal structure, internal x0)`` without the motions nothing acts on.
-
-    Directions ``u`` with ``K u = C u = 0`` and ``b_j @ u = 0`` keep their
-    mass-weighted coordinate (zero initial velocity); ``x = offset + Q eta``
-    with ``Q`` spanning their mass-orthogonal complement (as in the exact
-    method).
-    """
-    n = structure.n_dof
-    # K, C and B^T B are positive semi-definite, so the free directions are the null space of
-    # their (scaled) sum; a Cholesky factorisation proves the common case of none at once
-    total = np.zeros((n, n))
-    b = structure.connections.reshape(-1, n)
-    for block in (structure.stiffness, structure.damping, b.T @ b):
-        if block.size and np.any(block):
-            total += block / np.max(np.abs(block))
-    try:
-        pivots = np.diag(np.linalg.cholesky(total)) ** 2
-        if np.min(pivots) > 1e-10 * np.max(np.diag(total)):
-            return np.eye(n), np.zeros(n), structure, np.array(x0, dtype=float)
-    except np.linalg.LinAlgError:
-        pass
-    values, vectors = np.linalg.eigh(total)
-    free = vectors[:, values <= 1e-10 * max(float(values[-1]), 0.0)]
-    if free.shape[1] == 0 or free.shape[1] == n:
-        return np.eye(n), np.zeros(n), structure, np.array(x0, dtype=float)
-    mass = structure.mass
-    basis = scipy.linalg.null_space(free.T @ mass)
-    return _project(structure, basis, x0)
-
-
-def _project(structure: Structure, basis, x0):
-    """Galerkin projection on `basis` (columns): ``x = offset + basis @ eta``."""
-    mass = structure.mass
-    reduced_mass = _symmetric(basis.T @ mass @ basis)
-    eta0 = np.linalg.solve(reduced_mass, basis.T @ mass @ x0)
-    offset = np.asarray(x0, dtype=float) - basis @ eta0
-    internal = Structure(
-        mass=reduced_mass,
-        stiffness=_symmetric(basis.T @ structure.stiffness @ basis),
-        damping=_symmetric(basis.T @ structure.damping @ basis),
-        joints=structure.joints,
-        connections=structure.connections.reshape(-1, structure.n_dof) @ basis,
-        name=structure.name,
-    )
-    return basis, offset, internal, eta0
-
-
 def _reduced_basis(structure: Structure, x0, n_modes: int):
     """Lowest `n_modes` stuck modes, static joint responses and `x0`, mass-orthonormal (columns).
 
@@ -526,21 +471,18 @@ class _Segment:
         return out
 
 
-class _StuckModalRun:
+class _StuckModalRun(_common.Run):
     """One integration: coordinates, modal system, stepping and collected output."""
 
-    def __init__(self, method: StuckModal, model, t_end, output_times, modes, extrema_dofs=None):
-        self.method = method
-        self.original = model.structure
-        self.t_end = float(t_end)
-        self.n_dof = self.original.n_dof
-        x0 = np.array(model.initial_displacement, dtype=float)
-        basis, offset, structure, eta0 = _decoupled(self.original, x0)
+    def __init__(self, method: StuckModal, model, t_end, recording: _common.Recording):
+        super().__init__(method, model, t_end, recording)
+        coordinates = _common.decouple(self.original, model.initial_displacement)
+        basis, offset, structure, eta0 = coordinates.basis, coordinates.offset, coordinates.structure, coordinates.x0
         if method.n_modes is not None and method.n_modes + structure.n_joints + 1 < structure.n_dof:
-            reduced = _reduced_basis(structure, eta0, method.n_modes)
-            inner, offset_inner, structure, eta0 = _project(structure, reduced, eta0)
-            offset = offset + basis @ offset_inner
-            basis = basis @ inner
+            inner = _common.project(structure, _reduced_basis(structure, eta0, method.n_modes), eta0)
+            offset = offset + basis @ inner.offset
+            basis = basis @ inner.basis
+            structure, eta0 = inner.structure, inner.x0
         self.basis, self.offset, self.structure, self.x0 = basis, offset, structure, eta0
         self.joints = structure.joint_elements()
         self.nj = self.joints.n_elements
@@ -548,20 +490,14 @@ class _StuckModalRun:
         self.locate = method.locate_switches
         self.system = _StuckModes(structure, self.joints)
         modal = self.system
-        self.tracked = np.arange(self.n_dof) if extrema_dofs is None else np.asarray(extrema_dofs, dtype=int)
-        self.n_tracked = self.tracked.size
-        blocks = [np.eye(self.n_dof)[self.tracked]]
-        if modes is not None:
-            blocks.append(np.asarray(modes, dtype=float).T @ self.original.mass)
-        physical_rows = np.vstack(blocks)
+        physical_rows = recording.signal_rows(self.original.mass)
         self.n_signals = physical_rows.shape[0]
         self.signal_rows = (physical_rows @ basis) @ modal.to_internal  # (n_signals, m)
         self.signal_offset = physical_rows @ offset
         #: rows giving every DOF (time history only)
-        self.dof_rows = basis @ modal.to_internal if output_times is not None else None
+        self.dof_rows = basis @ modal.to_internal if recording.times is not None else None
         self.stretch_rows = self.joints.connections @ modal.to_internal  # (n_joints, m)
         self.all_rows = np.vstack([self.stretch_rows, self.signal_rows])
-        self.output_times = None if output_times is None else np.asarray(output_times, dtype=float)
         self.stiffness_stuck = structure.stuck_stiffness()
         self.omega_ref = modal.omega_max or (modal.max_rate or 1.0)
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
@@ -931,9 +867,7 @@ class _StuckModalRun:
         events = [JointEvent(0.0, int(j), "slip", int(status[j])) for j in np.flatnonzero(status)]
         active = status.copy()  # return mapping: slip sign in the last step
         carry = np.sign(np.where(np.abs(signal_v) > self.signal_noise, signal_v, signal_a))
-        self.ext_times = [[] for _ in range(self.n_signals)]
-        self.ext_values = [[] for _ in range(self.n_signals)]
-        history = self._history_start()
+        history = self.history
         friction = work = 0.0
         n_steps = n_located = stalls = 0
         t = 0.0
@@ -1022,30 +956,8 @@ class _StuckModalRun:
             if certified is not None:
                 rest_position = self.offset + self.basis @ certified
                 rest_position.setflags(write=False)
-        extrema = per_dof(self.n_dof, self.tracked, [self._freeze(i) for i in range(self.n_tracked)])
-        modal_extrema = None
-        if self.n_signals > self.n_tracked:
-            modal_extrema = tuple(self._freeze(i) for i in range(self.n_tracked, self.n_signals))
-        time_, displacement, velocity = self._history_arrays(history)
-        final_sliders = np.array(y, dtype=float)
-        final_sliders.setflags(write=False)
-        return TimeResponse(
-            method=self.method.name,
-            dof_names=self.original.dof_names,
-            t_end=self.t_end,
-            extrema=extrema,
-            events=tuple(events),
-            rest_position=rest_position,
-            final_sliders=final_sliders,
-            energy=energy,
-            time=time_,
-            displacement=displacement,
-            velocity=velocity,
-            modal_extrema=modal_extrema,
-            n_steps=n_steps,
-            wall_time_s=time.perf_counter() - start_clock,
-            diagnostics={"dt": h, "n_modes": modal.m, "n_located": n_located, "condition": modal.condition},
-        )
+        diagnostics = {"dt": h, "n_modes": modal.m, "n_located": n_located, "condition": modal.condition}
+        return self.response(events, rest_position, y, energy, n_steps, time.perf_counter() - start_clock, diagnostics)
 
     # -- helpers of the run -------------------------------------------------
     @staticmethod
@@ -1156,45 +1068,17 @@ class _StuckModalRun:
             roots = _newton_bracketed(evaluate(index, 1), a, b, fa, fb, guess, xtol, 0.1 * noise[index])
             values = self._observe(seg, rows[index], roots, 0)[0] + self.signal_offset[index]
             for i, tau, value in zip(index, roots, values):
-                self.ext_times[i].append(seg.t0 + float(tau))
-                self.ext_values[i].append(float(value))
+                self.log.add(i, seg.t0 + float(tau), value)
         return sign1
 
-    def _freeze(self, i) -> Extrema:
-        times = np.array(self.ext_times[i], dtype=float)
-        values = np.array(self.ext_values[i], dtype=float)
-        order = np.argsort(times, kind="stable")
-        times, values = times[order], values[order]
-        times.setflags(write=False)
-        values.setflags(write=False)
-        return Extrema(times=times, values=values)
-
     # -- time history ---------------------------------------------------------
-    def _history_start(self):
-        out = self.output_times
-        if out is None:
-            return None
-        return {"next": 0, "x": np.full((self.n_dof, out.size), np.nan), "v": np.full((self.n_dof, out.size), np.nan)}
-
     def _history_segment(self, history, seg: _Segment, final: bool):
         if history is None:
             return
-        out = self.output_times
-        lo = history["next"]
-        hi = int(np.searchsorted(out, seg.t0 + seg.tau, side="right" if final else "left"))
+        lo, hi = history.pending(seg.t0, seg.t0 + seg.tau, final)
         if hi <= lo:
             return
-        local = np.clip(out[lo:hi] - seg.t0, 0.0, seg.tau)
+        local = np.clip(history.times[lo:hi] - seg.t0, 0.0, seg.tau)
         q, velocity = self._modal(seg, local, 1)
         rows = self.dof_rows
-        history["x"][:, lo:hi] = np.real(rows @ q) + self.offset[:, None]
-        history["v"][:, lo:hi] = np.real(rows @ velocity)
-        history["next"] = hi
-
-    def _history_arrays(self, history):
-        if history is None:
-            return None, None, None
-        out = np.array(self.output_times)
-        for array in (out, history["x"], history["v"]):
-            array.setflags(write=False)
-        return out, history["x"], history["v"]
+        history.fill(lo, hi, np.real(rows @ q) + self.offset[:, None], np.real(rows @ velocity))

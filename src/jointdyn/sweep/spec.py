@@ -130,21 +130,7 @@ class SweepSpec:
         if structure.n_joints == 0:
             raise ValueError("`model` has no joints whose slip force could be swept")
         names = [joint.name for joint in structure.joints] if self.joints is None else self.joints
-        names = [names] if isinstance(names, str) else names
-        try:
-            names = tuple(names)
-        except TypeError:
-            raise TypeError(f"`joints` must be joint names, got {type(self.joints).__name__}") from None
-        if not names:
-            raise ValueError("`joints` must name at least one joint (None sweeps all)")
-        known = [joint.name for joint in structure.joints]
-        for name in names:
-            if not isinstance(name, str):
-                raise TypeError(f"`joints` must hold joint names (str), got {type(name).__name__} {name!r}")
-            if name not in known:
-                raise ValueError(f"`joints`: unknown joint {name!r}; joints are {known}")
-        if len(set(names)) != len(names):
-            raise ValueError(f"`joints` must not repeat a joint, got {list(names)}")
+        names = tuple(structure.joints[j].name for j in structure.joint_indices(names))
         set_(self, "joints", names)
         # slip-force grid
         given = [kind for kind in _LOAD_KINDS if getattr(self, kind) is not None]
