@@ -237,12 +237,23 @@ class Structure:
     def joint_elements(self) -> JointElements:
         """The joints' force laws as stacked Jenkins elements (:class:`JointElements`).
 
+        Computed once per structure (the arrays are read-only).
+
         Raises
         ------
         TypeError
             If a joint has no force law (a measured joint is known only by
             its describing function), naming it.
         """
+        cached = self.__dict__.get("_joint_elements")
+        if cached is None:
+            cached = self._stack_joint_elements()
+            for array in (cached.stiffness, cached.slip_force, cached.connections, cached.joint):
+                array.setflags(write=False)
+            object.__setattr__(self, "_joint_elements", cached)
+        return cached
+
+    def _stack_joint_elements(self) -> JointElements:
         stiffness, slip_force, rows, owner = [], [], [], []
         for index, (joint, row) in enumerate(zip(self.joints, self.connections)):
             elements = joint.elements()

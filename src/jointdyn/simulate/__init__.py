@@ -39,7 +39,7 @@ __all__ = ["METHODS", "Exact", "Integrator", "RK4", "Recording", "StuckModal", "
 
 
 def simulate(model: Model, t_end: float | None = None, method="exact", output_times=None, modes=None,
-             extrema_dofs="all"):
+             extrema_dofs="all", progress=None):
     """Transient response of `model` released from its initial displacement.
 
     The structure is pushed quasi-statically from rest to
@@ -68,6 +68,11 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
         (default). On a large structure the extrema search of every DOF
         costs more than the integration; track the DOFs (or modes) you need.
         ``result.extrema[i]`` is None for a DOF not tracked.
+    progress : callable or None
+        ``progress(done, total)``, called about every 0.25 s of a run with
+        the time reached and `t_end` (exact) or the steps done and their
+        total (rk4, stuck-modal); the library never draws (the command line
+        shows a bar from it). None: no reports.
 
     Returns
     -------
@@ -82,10 +87,17 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
     ------
     TypeError
         If a joint is not a Jenkins joint (a measured joint has only a
-        describing function), or `method` is not a method.
+        describing function), `method` is not a method or `progress` not
+        callable.
     ValueError
-        For a non-positive `t_end`, an unknown method name, or badly shaped
-        `output_times` / `modes`.
+        For a non-positive `t_end`, an unknown method name, badly shaped
+        `output_times` / `modes`, or a run whose predicted work exceeds the
+        method's bound (``max_steps`` of rk4 and stuck-modal, ``max_extrema``
+        of exact when nothing damps the motion) or, for rk4, a step beyond
+        its stability limit; the message names the option that raises it.
+    RuntimeError
+        If a numerical failure stops the run, or it records more extrema
+        than the method's ``max_extrema``.
 
     Notes
     -----
@@ -99,7 +111,11 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
     solver = _validate.method("method", method, METHODS, "time integration")
     model.structure.joint_elements()  # TypeError for a joint without a force law
     recording = Recording.of(model.structure, t_end, output_times, modes, extrema_dofs)
-    return solver.integrate(model, t_end, recording)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"`progress` must be a callable progress(done, total) or None, got {type(progress).__name__}")
+    if progress is None:
+        return solver.integrate(model, t_end, recording)
+    return solver.integrate(model, t_end, recording, progress=progress)
 
 
 _face.make_callable(__name__, simulate)

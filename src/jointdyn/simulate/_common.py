@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -226,13 +227,25 @@ def fastest_rate(structure: Structure) -> float:
 # output
 # --------------------------------------------------------------------------
 class ExtremaLog:
-    """Extrema of ``n_signals`` signals, in the order they are found."""
+    """Extrema of ``n_signals`` signals, in the order they are found.
 
-    def __init__(self, n_signals: int):
+    With a `limit` (the method's ``max_extrema``), recording more extrema
+    than that in all raises ``RuntimeError``: the bound on a run's memory.
+    """
+
+    def __init__(self, n_signals: int, limit: int | None = None):
         self.times = [[] for _ in range(n_signals)]
         self.values = [[] for _ in range(n_signals)]
+        self.limit = limit
+        self.count = 0
 
     def add(self, signal: int, time: float, value: float) -> None:
+        self.count += 1
+        if self.limit is not None and self.count > self.limit:
+            raise RuntimeError(
+                f"more than max_extrema = {self.limit} extrema recorded by t = {float(time):.6g}; raise "
+                f"`max_extrema` on the method (CLI --max-extrema), shorten `t_end` or track fewer DOFs"
+            )
         self.times[signal].append(float(time))
         self.values[signal].append(float(value))
 
@@ -253,6 +266,33 @@ class ExtremaLog:
         if recording.modes is not None:
             modal = tuple(self.extrema(i) for i in range(recording.n_tracked, recording.n_signals))
         return extrema, modal
+
+
+class Progress:
+    """Calls ``progress(done, total)`` at most every :attr:`INTERVAL` seconds (and not at all if `progress` is None).
+
+    What a library run reports; the command line draws the bar.
+    """
+
+    #: Wall time between two reports (s).
+    INTERVAL = 0.25
+
+    def __init__(self, progress, total: float):
+        if progress is not None and not callable(progress):
+            raise TypeError(f"`progress` must be a callable progress(done, total) or None, got "
+                            f"{type(progress).__name__}")
+        self.callback = progress
+        self.total = total
+        self.next_report = time.perf_counter() + self.INTERVAL if progress is not None else math.inf
+
+    def update(self, done) -> None:
+        if self.callback is not None and time.perf_counter() >= self.next_report:
+            self.callback(done, self.total)
+            self.next_report = time.perf_counter() + self.INTERVAL
+
+    def finish(self) -> None:
+        if self.callback is not None:
+            self.callback(self.total, self.total)
 
 
 class History:

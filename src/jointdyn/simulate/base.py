@@ -32,7 +32,7 @@ class Integrator(abc.ABC):
     name: ClassVar[str]
 
     @abc.abstractmethod
-    def integrate(self, model, t_end: float, recording):
+    def integrate(self, model, t_end: float, recording, progress=None):
         """Integrate `model` from release to `t_end` (time), recording what `recording` asks.
 
         Parameters
@@ -42,6 +42,9 @@ class Integrator(abc.ABC):
             End time (time), > 0.
         recording : jointdyn.simulate._common.Recording
             Validated output times, modes and tracked DOFs.
+        progress : callable or None
+            ``progress(done, total)`` for long runs
+            (:class:`jointdyn.simulate._common.Progress` rate-limits it).
 
         Returns
         -------
@@ -49,4 +52,10 @@ class Integrator(abc.ABC):
             Extrema of the tracked DOFs (None for the others) and modal
             coordinates (``0 < t <= t_end``), stick/slip events, energy
             account, rest position if certain, final sliders, history.
+
+        Raises
+        ------
+        ValueError
+            If the run's predicted work exceeds the method's bound, naming
+            the option that raises it (refused before starting).
         """

@@ -19,11 +19,14 @@ import scipy.optimize
 
 from jointdyn import _validate
 from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
-from jointdyn.simulate import _common, _phase
+from jointdyn.simulate import _closed_form, _common, _phase
 from jointdyn.simulate._phase import EPS
 from jointdyn.simulate.base import Integrator
 
 _TAYLOR_ORDERS = 4  # derivatives 0..3 of a velocity-type quantity
+
+#: Values of :attr:`Exact.kernel`.
+KERNELS = ("auto", "general")
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,20 @@ class Exact(Integrator):
         amplitude about the rest position exceeds ``extrema_floor`` times the
         initial amplitude ``max |x0|`` (-); below that the "extrema" would be
         round-off. In (0, 1).
+    max_extrema : int
+        Bound on the extrema recorded (all tracked signals together, -),
+        which bounds the run's memory (about 64 bytes each). When nothing
+        damps the motion (zero damping matrix) their number is predicted
+        before starting (``n_signals * t_end * omega_max / pi``,
+        ``omega_max`` the highest stuck frequency) and a run predicted to
+        exceed it is refused (``ValueError``); otherwise exceeding it during
+        the run raises ``RuntimeError``. CLI ``--max-extrema``.
+    kernel : {"auto", "general"}
+        ``"auto"`` (default): closed forms where they exist (a single DOF
+        whose phases are all underdamped: :mod:`jointdyn.simulate._closed_form`,
+        agreeing with the general path to round-off), the general n-DOF
+        machinery otherwise. ``"general"``: the general machinery for every
+        model (the reference of the closed forms).
 
     Notes
     -----
@@ -115,6 +132,8 @@ class Exact(Integrator):
     samples_per_period: int = 16
     max_events: int = 100_000
     extrema_floor: float = 1e-12
+    max_extrema: int = 1_000_000
+    kernel: str = "auto"
 
     name: ClassVar[str] = "exact"
 
@@ -130,10 +149,32 @@ class Exact(Integrator):
         floor = _validate.positive("extrema_floor", self.extrema_floor)
         if floor >= 1.0:
             raise ValueError(f"`extrema_floor` must be below 1, got {floor}")
+        _validate.integer("max_extrema", self.max_extrema, 1)
+        if not isinstance(self.kernel, str) or self.kernel not in KERNELS:
+            raise ValueError(f"`kernel` must be one of {KERNELS}, got {self.kernel!r}")
 
-    def integrate(self, model, t_end: float, recording) -> TimeResponse:
+    def integrate(self, model, t_end: float, recording, progress=None) -> TimeResponse:
         """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
-        return _ExactRun(self, model, t_end, recording).run()
+        self._check_work(model.structure, t_end, recording)
+        if self.kernel == "auto":
+            response = _closed_form.run(self, model, t_end, recording)
+            if response is not None:
+                return response
+        return _ExactRun(self, model, t_end, recording, progress).run()
+
+    def _check_work(self, structure, t_end, recording) -> None:
+        """Refuse a run whose extrema are predicted to exceed `max_extrema` (nothing damps the motion)."""
+        if np.any(structure.damping) or recording.n_signals == 0:
+            return
+        omega = _common.fastest_rate(structure)
+        predicted = recording.n_signals * (t_end * omega / math.pi + 1.0)
+        if predicted > self.max_extrema:
+            raise ValueError(
+                f"exact integration: about {predicted:.3g} extrema predicted (nothing damps the motion: "
+                f"{recording.n_signals} signal(s) x t_end * omega_max / pi, omega_max = {omega:.4g} rad/time), "
+                f"more than max_extrema = {self.max_extrema}; raise `max_extrema` on the method "
+                f"(CLI --max-extrema), shorten `t_end` or track fewer DOFs"
+            )
 
 
 def _taylor_sign(terms, tolerance, ratio):
@@ -171,8 +212,10 @@ def _taylor_sign(terms, tolerance, ratio):
 class _ExactRun(_common.Run):
     """One integration: state, cache and collected output."""
 
-    def __init__(self, method: Exact, model, t_end, recording: _common.Recording):
+    def __init__(self, method: Exact, model, t_end, recording: _common.Recording, progress=None):
         super().__init__(method, model, t_end, recording)
+        self.log.limit = method.max_extrema
+        self.progress = _common.Progress(progress, self.t_end)
         self.coordinates = _common.decouple(self.original, model.initial_displacement)
         structure = self.structure = self.coordinates.structure  # internal coordinates
         self.joints = structure.joint_elements()
@@ -358,6 +401,7 @@ class _ExactRun(_common.Run):
                 raise RuntimeError(f"exact integration makes no progress at t = {t:.17g}")
             t, x, v = t_next, x1, v1
             condition = prop.condition
+            self.progress.update(t)
             if t >= self.t_end:
                 rest_position = certified
                 break
@@ -527,6 +571,7 @@ class _PhaseScan:
             switches_on and all_stuck and owner.equilibrium.available and bool(np.any(owner.structure.damping))
         )
         for times in owner._grid(prop, tau_max):
+            owner.progress.update(t0 + times[0])
             obs = self.observe(times)
             stop_tau = None
             stop_interval = None
