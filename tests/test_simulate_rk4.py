@@ -8,6 +8,7 @@ against independent references in ``test_simulate_exact.py``.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -149,3 +150,61 @@ def test_bad_input():
     structure = Structure.single_dof(1.0, 1.0, 0.0, Described())
     with pytest.raises(TypeError, match="joint 'measured' \\(Described\\)"):
         simulate(Model(structure, [1.0]), 1.0, method=RK4(dt=0.1))
+
+
+# --------------------------------------------------------------------------
+# batched steps against one step at a time; bounded work
+# --------------------------------------------------------------------------
+@pytest.mark.parametrize("case", ["sdf", "chain", "modes and history"])
+def test_batched_steps_agree_with_one_step_at_a_time(case):
+    model = chain_model() if case == "chain" else fig2_model(0.3)
+    t_end, dt = (20.0, 0.01) if case == "chain" else (60.0, 2 * math.pi / 300)
+    kwargs = {}
+    if case == "modes and history":
+        kwargs = dict(output_times=np.linspace(0.0, t_end, 333), modes=np.array([[1.0, -2.0]]))
+    batched = simulate(model, t_end, method=RK4(dt=dt), **kwargs)
+    single = simulate(model, t_end, method=RK4(dt=dt, batched=False), **kwargs)
+    scale = float(np.max(np.abs(model.initial_displacement)))
+    for a, b in zip(batched.extrema + (batched.modal_extrema or ()), single.extrema + (single.modal_extrema or ())):
+        assert len(a) == len(b)
+        np.testing.assert_allclose(a.times, b.times, rtol=0, atol=1e-11 * t_end)
+        np.testing.assert_allclose(a.values, b.values, rtol=0, atol=1e-11 * scale)
+    assert [(e.time, e.joint, e.kind, e.direction) for e in batched.events] == [
+        (e.time, e.joint, e.kind, e.direction) for e in single.events]
+    for field in ("remaining", "viscous", "friction"):
+        assert getattr(batched.energy, field) == pytest.approx(getattr(single.energy, field), abs=1e-11 * single.energy.initial)
+    np.testing.assert_allclose(batched.final_sliders, single.final_sliders, rtol=0, atol=1e-11 * scale)
+    if kwargs:
+        np.testing.assert_allclose(batched.displacement, single.displacement, rtol=0, atol=1e-11 * scale)
+        np.testing.assert_allclose(batched.velocity, single.velocity, rtol=0, atol=1e-11 * scale)
+    assert batched.n_steps == single.n_steps
+
+
+def test_stability_limit_and_step_bound_refused_before_starting():
+    model = fig2_model(0.5)  # highest stuck frequency 1 rad/time
+    with pytest.raises(ValueError, match=r"stability limit 2 sqrt\(2\) / omega_max = 2\.82843 .*omega_max = 1 .*--dt"):
+        simulate(model, 10.0, method=RK4(dt=100.0))
+    assert simulate(model, 10.0, method=RK4(dt=2.8)).n_steps == 4  # just inside: runs
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match=r"more than max_steps = 10000000; raise `max_steps` .*--max-steps"):
+        simulate(model, 10.0, method=RK4(dt=1e-300))
+    with pytest.raises(ValueError, match="max_steps = 100;"):
+        simulate(model, 10.0, method=RK4(dt=0.01, max_steps=100))
+    assert time.perf_counter() - start < 1.0
+    with pytest.raises(ValueError, match="max_steps"):
+        RK4(max_steps=0)
+    with pytest.raises(TypeError, match="batched"):
+        RK4(batched=1)
+
+
+def test_progress_is_reported(monkeypatch):
+    from jointdyn.simulate import _common
+
+    calls = []
+    model = fig2_model(0.5)
+    monkeypatch.setattr(_common.Progress, "INTERVAL", 0.0)
+    simulate(model, 50.0, method=RK4(dt=0.01), progress=lambda done, total: calls.append((done, total)))
+    assert calls and all(total == 5000 for _, total in calls)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls) and calls[-1][0] <= 5000
+    with pytest.raises(TypeError, match="progress"):
+        simulate(model, 1.0, method="rk4", progress="bar")

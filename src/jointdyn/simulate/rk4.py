@@ -23,6 +23,14 @@ from jointdyn.simulate._phase import EPS
 from jointdyn.simulate.base import Integrator
 
 
+#: RK4 is stable on the undamped oscillator for ``omega dt <= 2 sqrt(2)`` (the imaginary-axis
+#: extent of its stability region); a step beyond it for the highest stuck frequency is refused.
+STABILITY_LIMIT = 2.0 * math.sqrt(2.0)
+
+#: Default of :attr:`RK4.max_steps`.
+MAX_STEPS = 10_000_000
+
+
 @dataclass(frozen=True)
 class RK4(Integrator):
     """Fixed-step classical 4th-order Runge-Kutta on ``(x, v)``.
@@ -33,6 +41,14 @@ class RK4(Integrator):
         Time step (time), > 0. None: 1/200 of the shortest period of the
         all-stuck structure. The step actually used is ``t_end / n`` with
         ``n = ceil(t_end / dt)``, so that the last step ends at `t_end`.
+    max_steps : int
+        Bound on the number of steps ``ceil(t_end / dt)`` (-); a run that
+        needs more is refused before it starts (``ValueError`` naming this
+        option; CLI ``--max-steps``). Default :data:`MAX_STEPS`.
+    batched : bool
+        True (default): steps in affine blocks between changes of joint
+        state (see *Notes*). False: every step one at a time (the reference
+        of the blocks; the same result to round-off, about 50 times slower).
 
     Notes
     -----
@@ -41,6 +57,24 @@ class RK4(Integrator):
     positions at the start of the step,
     ``f = clip(k_j (b_j @ x - y_j), -muN_j, muN_j)``; the sliders are updated
     at the end of the step from the step's final stretch.
+
+    *Stability*: the step must satisfy ``omega_max dt <= 2 sqrt(2)``
+    (:data:`STABILITY_LIMIT`) for the highest stuck frequency
+    ``omega_max``, RK4's stability limit on the undamped oscillator;
+    a larger step is refused (``ValueError``), since its result would be
+    silently unbounded.
+
+    *Batched steps*: while every joint stays in one state (stuck: the
+    clip inactive in all four stages and at the step end; slipping in one
+    direction: the clip active), a step is the affine map
+    ``z_(k+1) = P z_k + q`` of the RK4 polynomial
+    ``P = I + hQ + (hQ)^2/2 + (hQ)^3/6 + (hQ)^4/24`` of the phase's linear
+    system ``z' = Q z + r``. Blocks of such steps are computed at once (by
+    doubling, ``P^(2^j)`` cached per set of stuck joints) and checked step
+    by step against the states' own conditions; the first step that
+    leaves them, and every step at a change of state, is taken one at a
+    time as written above. The states agree with stepping one by one to
+    round-off.
 
     *Extrema*: a sign change of a velocity between two steps is located on
     the quintic Hermite interpolant of the displacement through ``x, v, a``
@@ -64,12 +98,17 @@ class RK4(Integrator):
     """
 
     dt: float | None = None
+    max_steps: int = MAX_STEPS
+    batched: bool = True
 
     name: ClassVar[str] = "rk4"
 
     def __post_init__(self):
         if self.dt is not None:
             object.__setattr__(self, "dt", _validate.positive("dt", self.dt))
+        _validate.integer("max_steps", self.max_steps, 1)
+        if not isinstance(self.batched, bool):
+            raise TypeError(f"`batched` must be True or False, got {self.batched!r}")
 
     def default_dt(self, structure) -> float:
         """1/200 of the shortest stuck period of `structure` (time); without stiffness 1/200 of the fastest damping time."""
@@ -81,111 +120,333 @@ class RK4(Integrator):
         rate = float(np.max(rates))
         return 1.0 / (200.0 * rate) if rate > 0 else math.inf
 
-    def integrate(self, model, t_end: float, recording) -> TimeResponse:
+    def steps(self, structure, t_end: float) -> tuple[int, float]:
+        """``(n, h)``: the number of steps and the step of a run to `t_end`, checked.
+
+        Raises
+        ------
+        ValueError
+            If ``t_end / dt`` exceeds :attr:`max_steps`, or the step is beyond
+            RK4's stability limit for the highest stuck frequency.
+        """
+        dt = self.dt if self.dt is not None else self.default_dt(structure)
+        if not math.isfinite(dt):
+            return 1000, t_end / 1000
+        ratio = t_end / dt
+        if ratio > self.max_steps:
+            raise ValueError(
+                f"rk4: t_end / dt = {t_end:.6g} / {dt:.6g} = {ratio:.3g} steps, more than max_steps = "
+                f"{self.max_steps}; raise `max_steps` on the method (CLI --max-steps), use a larger `dt` "
+                f"or a shorter `t_end`"
+            )
+        n = max(1, int(math.ceil(ratio)))
+        h = t_end / n
+        squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), structure.mass)
+        omega = math.sqrt(max(float(np.max(squares)), 0.0))
+        if omega * h > STABILITY_LIMIT:
+            raise ValueError(
+                f"rk4: the step {h:.6g} is beyond RK4's stability limit 2 sqrt(2) / omega_max = "
+                f"{STABILITY_LIMIT / omega:.6g} (highest stuck frequency omega_max = {omega:.6g} rad/time); "
+                f"use a smaller `dt` (CLI --dt)"
+            )
+        return n, h
+
+    def integrate(self, model, t_end: float, recording, progress=None) -> TimeResponse:
         """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
         start_clock = time.perf_counter()
-        structure = model.structure
-        joints = structure.joint_elements()
-        t_end = float(t_end)
-        dt = self.dt if self.dt is not None else self.default_dt(structure)
-        n_steps = max(1, int(math.ceil(t_end / dt))) if math.isfinite(dt) else 1000
-        h = t_end / n_steps
+        n_steps, h = self.steps(model.structure, float(t_end))
+        return _RK4Run(self, model, float(t_end), recording, n_steps, h, progress).run(start_clock)
+
+
+class _Regime:
+    """The affine RK4 step of one set of stuck joints: ``z_new = P z + T r``, and the stage stretches.
+
+    ``r = [0; F_y y + F_p pattern]`` is the forcing of ``z' = Q z + r``
+    (stuck sliders `y`, slip directions `pattern`). The stretches at the
+    four stages of a step from ``z`` are ``G z + O r`` (rows stage by stage).
+    """
+
+    def __init__(self, structure, joints, inverse_mass, stuck, h):
         n = structure.n_dof
-        mass, damping, stiffness = structure.mass, structure.damping, structure.stiffness
-        inverse_mass = scipy.linalg.cho_solve(scipy.linalg.cho_factor(mass), np.eye(n))
-        linear = np.hstack([inverse_mass @ stiffness, inverse_mass @ damping])  # a = -linear @ [x; v] - ...
         b = joints.connections
-        joint_load = inverse_mass @ b.T
+        nj = b.shape[0]
+        kd_stuck = np.where(stuck, joints.stiffness, 0.0)
+        k_stuck = structure.stiffness + (b.T * kd_stuck) @ b
+        q_matrix = np.block([[np.zeros((n, n)), np.eye(n)], [-inverse_mass @ k_stuck, -inverse_mass @ structure.damping]])
+        self.q_matrix = q_matrix
+        self.load_sliders = (inverse_mass @ b.T) * kd_stuck  # F_y
+        self.load_slip = -(inverse_mass @ b.T) * joints.slip_force  # F_p
+        size = 2 * n
+        eye = np.eye(size)
+        hq = h * q_matrix
+        hq2 = hq @ hq
+        hq3 = hq2 @ hq
+        self.powers = [eye + hq + hq2 / 2.0 + hq3 / 6.0 + hq3 @ hq / 24.0]  # P^(2^j)
+        self.forcing = h * (eye + hq / 2.0 + hq2 / 6.0 + hq3 / 24.0)  # T
+        stages = (  # z_i = S_i z + O_i r, i = 1..4
+            (eye, 0.0 * eye),
+            (eye + hq / 2.0, h / 2.0 * eye),
+            (eye + hq / 2.0 + hq2 / 4.0, h / 2.0 * eye + h / 4.0 * hq),
+            (eye + hq + hq2 / 2.0 + hq3 / 4.0, h * eye + h / 2.0 * hq + h / 4.0 * hq2),
+        )
+        rows = np.hstack([b, np.zeros((nj, n))])
+        self.stage_stretch = np.vstack([rows @ s for s, _ in stages])  # G, (4 nj, 2n)
+        self.stage_stretch_forcing = np.vstack([rows @ o for _, o in stages])[:, n:]  # O (velocity part of r)
+        self.stage_velocity = np.vstack([s[n:] for s, _ in stages])  # (4 n, 2n)
+        self.stage_velocity_forcing = np.vstack([o[n:, n:] for _, o in stages])
+        self.n, self.nj = n, nj
+
+    def power(self, j):
+        while len(self.powers) <= j:
+            self.powers.append(self.powers[-1] @ self.powers[-1])
+        return self.powers[j]
+
+
+class _RK4Run(_common.Run):
+    """One RK4 run: steps one at a time at changes of state, in affine blocks in between."""
+
+    FIRST_BLOCK = 32
+    MAX_BLOCK = 4096
+
+    def __init__(self, method, model, t_end, recording, n_steps, h, progress):
+        super().__init__(method, model, t_end, recording)
+        self.n_steps, self.h = n_steps, h
+        self.progress = _common.Progress(progress, n_steps)
+        structure = model.structure
+        self.structure = structure
+        self.joints = joints = structure.joint_elements()
+        n = self.n = structure.n_dof
+        self.nj = joints.n_elements
+        mass, damping, stiffness = structure.mass, structure.damping, structure.stiffness
+        self.damping = damping
+        inverse_mass = scipy.linalg.cho_solve(scipy.linalg.cho_factor(mass), np.eye(n))
+        self.inverse_mass = inverse_mass
+        self.linear = np.hstack([inverse_mass @ stiffness, inverse_mass @ damping])  # a = -linear @ [x; v] - ...
+        self.joint_load = inverse_mass @ joints.connections.T
+        self.damped = bool(np.any(damping))
+        self.signal_rows = recording.signal_rows(mass)
+        self.regimes = {}
+        self.brackets = []
+        self.outputs = []
+
+    def _acceleration(self, x, v, sliders):
+        j = self.joints
+        force = np.clip(j.stiffness * (j.connections @ x - sliders), -j.slip_force, j.slip_force)
+        return -(self.linear @ np.concatenate([x, v])) - self.joint_load @ force
+
+    def _single_step(self, x, v, a, sliders, moving, t1, events):
+        """One step as written in :class:`RK4` (stages with the return mapping)."""
+        h = self.h
+        half = 0.5 * h
+        sixth = h / 6.0
+        acceleration = self._acceleration
+        v2 = v + half * a
+        x2 = x + half * v
+        a2 = acceleration(x2, v2, sliders)
+        v3 = v + half * a2
+        x3 = x + half * v2
+        a3 = acceleration(x3, v3, sliders)
+        v4 = v + h * a3
+        x4 = x + h * v3
+        a4 = acceleration(x4, v4, sliders)
+        x_new = x + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v_new = v + sixth * (a + 2.0 * a2 + 2.0 * a3 + a4)
+        viscous = friction = 0.0
+        if self.damped:
+            damping = self.damping
+            power = v @ damping @ v + 2.0 * (v2 @ damping @ v2 + v3 @ damping @ v3) + v4 @ damping @ v4
+            viscous = sixth * power
+        if self.nj:
+            joints = self.joints
+            kd, slip_force = joints.stiffness, joints.slip_force
+            stretch = joints.connections @ x_new
+            trial = kd * (stretch - sliders)
+            force = np.clip(trial, -slip_force, slip_force)
+            new_sliders = np.where(np.abs(trial) > slip_force, stretch - force / kd, sliders)
+            step_travel = np.abs(new_sliders - sliders)
+            friction = float(slip_force @ step_travel)
+            now_moving = step_travel > 0.0
+            if np.any(now_moving != moving):
+                for j in np.flatnonzero(now_moving & ~moving):
+                    events.append(JointEvent(t1, int(j), "slip", int(np.sign(force[j]))))
+                for j in np.flatnonzero(~now_moving & moving):
+                    events.append(JointEvent(t1, int(j), "stick", 0))
+            moving = now_moving
+            sliders = new_sliders
+        a_new = acceleration(x_new, v_new, sliders)
+        return x_new, v_new, a_new, sliders, moving, viscous, friction
+
+    def _regime(self, stuck):
+        key = stuck.tobytes()
+        regime = self.regimes.get(key)
+        if regime is None:
+            regime = self.regimes[key] = _Regime(self.structure, self.joints, self.inverse_mass, stuck, self.h)
+        return regime
+
+    def _block(self, z0, sliders, pattern, count):
+        """Up to `count` affine steps of `pattern` (0 stuck, +-1 slipping) from `z0`.
+
+        Returns ``(Z, A, sliders, viscous, friction)`` for the steps that keep
+        the pattern (``Z`` shape (2n, m + 1) with the start, ``A`` the
+        accelerations there), or None if the first does not.
+        """
+        n, nj, joints = self.n, self.nj, self.joints
         kd, slip_force = joints.stiffness, joints.slip_force
-        damped = bool(np.any(damping))
+        stuck = pattern == 0
+        regime = self._regime(stuck)
+        load = regime.load_sliders @ sliders + regime.load_slip @ pattern  # velocity part of r
+        q = regime.forcing[:, n:] @ load
+        states = np.empty((2 * n, count + 1))
+        states[:, 0] = z0
+        filled, level, shift = 1, 0, q
+        while filled < count + 1:
+            width = min(filled, count + 1 - filled)
+            power = regime.power(level)
+            states[:, filled:filled + width] = power @ states[:, :width] + shift[:, None]
+            shift = power @ shift + shift
+            filled += width
+            level += 1
+        stretch = joints.connections @ states[:n]  # (nj, count + 1) at the step ends
+        # sliders at each step start: stuck ones held, slipping ones from the previous step end
+        reach = np.where(stuck, 0.0, pattern * slip_force / kd)[:, None]
+        held = np.where(stuck[:, None], sliders[:, None], np.column_stack([sliders, stretch[:, 1:count] - reach]))
+        stages = (regime.stage_stretch @ states[:, :count] + (regime.stage_stretch_forcing @ load)[:, None])
+        stages = np.concatenate([stages.reshape(4, nj, count), stretch[None, :, 1:]])  # 4 stages and the end
+        trial = kd[:, None] * (stages - held)
+        limit = slip_force[:, None]
+        # stuck: the clip inactive at every stage and the end; slipping: active (round-off allowed at the start
+        # of a step, where the force is the slip force), and the slider moving at the end
+        tolerance = 16 * EPS * (limit + kd[:, None] * (np.abs(stages) + np.abs(held)))
+        tolerance[4] = 0.0
+        outward = pattern[:, None] * trial - limit
+        ok = np.where(stuck[:, None], np.abs(trial) <= limit, outward + tolerance >= 0.0)
+        ok[4] &= stuck[:, None] | (outward[4] > 0.0)
+        ok = np.all(ok, axis=(0, 1))
+        good = count if ok.all() else int(np.argmin(ok))
+        if good == 0:
+            return None
+        states = states[:, :good + 1]
+        accelerations = regime.q_matrix[n:] @ states + load[:, None]
+        viscous = 0.0
+        if self.damped:
+            velocities = regime.stage_velocity @ states[:, :good] + (regime.stage_velocity_forcing @ load)[:, None]
+            velocities = velocities.reshape(4, n, good)
+            weights = np.array([1.0, 2.0, 2.0, 1.0])
+            power = np.einsum("sik,ij,sjk->s", velocities, self.damping, velocities)
+            viscous = self.h / 6.0 * float(weights @ power)
+        new_sliders = np.where(stuck, sliders, stretch[:, good] - reach[:, 0])
+        friction = 0.0
+        if not np.all(stuck):
+            path = np.column_stack([sliders, stretch[:, 1:good + 1] - reach])
+            friction = float(np.where(stuck, 0.0, slip_force) @ np.sum(np.abs(np.diff(path, axis=1)), axis=1))
+        return states, accelerations, new_sliders, viscous, friction
 
-        def acceleration(x, v, sliders):
-            force = np.clip(kd * (b @ x - sliders), -slip_force, slip_force)
-            return -(linear @ np.concatenate([x, v])) - joint_load @ force
-
-        signal_rows = recording.signal_rows(mass)
-        x = np.array(model.initial_displacement, dtype=float)
+    def run(self, start_clock: float) -> TimeResponse:
+        structure, joints, n = self.structure, self.joints, self.n
+        h, n_steps, t_end = self.h, self.n_steps, self.t_end
+        x = np.array(self.model.initial_displacement, dtype=float)
         v = np.zeros(n)
         sliders = joints.release(x)
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
-        a = acceleration(x, v, sliders)
-        stuck_squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), mass)
+        a = self._acceleration(x, v, sliders)
+        signal_rows = self.signal_rows
+        stuck_squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), structure.mass)
         omega = math.sqrt(max(float(np.max(stuck_squares)), 0.0)) or 1.0
-        x_ref = max(float(np.max(np.abs(x), initial=0.0)), float(np.max(slip_force / kd, initial=0.0))) or 1.0
-        noise = 1e3 * EPS * omega * x_ref * np.sum(np.abs(signal_rows), axis=1)
-        last_sign = np.sign(signal_rows @ a)
-        brackets = []  # (t0, signal, s0, s1, d0, d1, dd0, dd1)
-        outputs = []
-        out = recording.times
-        next_out = 0
+        x_ref = max(float(np.max(np.abs(x), initial=0.0)), float(np.max(joints.slip_force / joints.stiffness, initial=0.0))) or 1.0
+        self.noise = 1e3 * EPS * omega * x_ref * np.sum(np.abs(signal_rows), axis=1)
+        self.last_sign = np.sign(signal_rows @ a)
+        out = self.recording.times
+        self.next_out = 0
         if out is not None:
-            while next_out < out.size and out[next_out] <= 0.0:
-                outputs.append((next_out, 0.0, h, x, v, a, x, v, a))
-                next_out += 1
+            while self.next_out < out.size and out[self.next_out] <= 0.0:
+                self.outputs.append((np.array([self.next_out]), np.zeros(1), x[:, None], v[:, None], a[:, None],
+                                     x[:, None], v[:, None], a[:, None]))
+                self.next_out += 1
         moving = np.zeros(joints.n_elements, dtype=bool)
+        force_sign = np.zeros(joints.n_elements, dtype=int)
         events = []
-        viscous = 0.0
-        friction = 0.0
-        half = 0.5 * h
-        sixth = h / 6.0
-        for k in range(n_steps):
-            t0 = k * h
-            v2 = v + half * a
-            x2 = x + half * v
-            a2 = acceleration(x2, v2, sliders)
-            v3 = v + half * a2
-            x3 = x + half * v2
-            a3 = acceleration(x3, v3, sliders)
-            v4 = v + h * a3
-            x4 = x + h * v3
-            a4 = acceleration(x4, v4, sliders)
-            x_new = x + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v_new = v + sixth * (a + 2.0 * a2 + 2.0 * a3 + a4)
-            if damped:
-                power = v @ damping @ v + 2.0 * (v2 @ damping @ v2 + v3 @ damping @ v3) + v4 @ damping @ v4
-                viscous += sixth * power
-            if joints.n_elements:
-                stretch = b @ x_new
-                trial = kd * (stretch - sliders)
-                force = np.clip(trial, -slip_force, slip_force)
-                new_sliders = np.where(np.abs(trial) > slip_force, stretch - force / kd, sliders)
-                step_travel = np.abs(new_sliders - sliders)
-                friction += float(slip_force @ step_travel)
-                now_moving = step_travel > 0.0
-                if np.any(now_moving != moving):
-                    t1 = (k + 1) * h
-                    for j in np.flatnonzero(now_moving & ~moving):
-                        events.append(JointEvent(t1, int(j), "slip", int(np.sign(force[j]))))
-                    for j in np.flatnonzero(~now_moving & moving):
-                        events.append(JointEvent(t1, int(j), "stick", 0))
-                moving = now_moving
-                sliders = new_sliders
-            a_new = acceleration(x_new, v_new, sliders)
-            signal_v = signal_rows @ v_new
-            sign = np.sign(signal_v)
-            flips = (sign != 0) & (sign != last_sign) & (last_sign != 0)
-            if np.any(flips):
-                old_v = signal_rows @ v
-                loud = np.maximum(np.abs(old_v), np.abs(signal_v)) > noise
-                for i in np.flatnonzero(flips & loud):
-                    row = signal_rows[i]
-                    brackets.append((t0, i, row @ x, row @ x_new, old_v[i], signal_v[i], row @ a, row @ a_new))
-            last_sign = np.where(sign != 0, sign, last_sign)
-            if out is not None:
-                t1 = (k + 1) * h if k + 1 < n_steps else t_end
-                while next_out < out.size and out[next_out] <= t1:
-                    outputs.append((next_out, t0, h, x, v, a, x_new, v_new, a_new))
-                    next_out += 1
-            x, v, a = x_new, v_new, a_new
-        run = _common.Run(self, model, t_end, recording)
-        _locate_extrema(brackets, h, run.log)
-        _fill_history(run.history, outputs, n)
+        viscous = friction = 0.0
+        k = 0
+        block = self.FIRST_BLOCK
+        single = not self.method.batched
+        while k < n_steps:
+            result = None
+            if n_steps - k > 1 and not single:
+                pattern = np.where(moving, force_sign, 0)
+                result = self._block(np.concatenate([x, v]), sliders, pattern, min(block, n_steps - k - 1))
+            if result is not None:
+                states, accelerations, sliders, dv, df = result
+                full = states.shape[1] - 1 == block
+                # the next block: twice as long after a full one, else as long as this pattern lasted
+                block = min(2 * block if full else max(self.FIRST_BLOCK, 2 * (states.shape[1] - 1)), self.MAX_BLOCK)
+                single = not full  # the next step leaves the pattern: take it one at a time
+                xs, vs = states[:n], states[n:]
+            else:
+                t1 = (k + 1) * h
+                x1, v1, a1, sliders, moving, dv, df = self._single_step(x, v, a, sliders, moving, t1, events)
+                if self.nj:
+                    force = joints.stiffness * (joints.connections @ x1 - sliders)
+                    force_sign = np.where(force >= 0.0, 1, -1)
+                xs, vs = np.column_stack([x, x1]), np.column_stack([v, v1])
+                accelerations = np.column_stack([a, a1])
+                single = not self.method.batched
+            viscous += dv
+            friction += df
+            steps = xs.shape[1] - 1
+            self._record(k, xs, vs, accelerations, last=k + steps == n_steps)
+            k += steps
+            x, v, a = xs[:, -1].copy(), vs[:, -1].copy(), accelerations[:, -1].copy()
+            self.progress.update(k)
+        _locate_extrema(self.brackets, h, self.log)
+        _fill_history(self.history, self.outputs, n, h)
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
         rest_position = None
         if not np.any(moving):
             rest_position = _phase.StuckEquilibrium(structure, joints).certify(x, v, sliders)
-        return run.response(events, rest_position, sliders, energy, n_steps, time.perf_counter() - start_clock)
+        return self.response(events, rest_position, sliders, energy, n_steps, time.perf_counter() - start_clock)
+
+    def _record(self, k0, xs, vs, accelerations, last):
+        """Extremum brackets and history of the steps ``k0 .. k0 + m - 1`` (states at their ends, start included)."""
+        h = self.h
+        rows = self.signal_rows
+        signal_v = rows @ vs
+        sign = np.sign(signal_v[:, 1:])
+        steps = sign.shape[1]
+        previous = np.empty_like(sign)
+        last_sign = self.last_sign
+        for i in range(steps):  # the last non-zero sign before each step end
+            previous[:, i] = last_sign
+            last_sign = np.where(sign[:, i] != 0, sign[:, i], last_sign)
+            if i == 0 and np.all(sign != 0):
+                previous[:, 1:] = sign[:, :-1]
+                last_sign = sign[:, -1]
+                break
+        self.last_sign = last_sign
+        flips = (sign != 0) & (sign != previous) & (previous != 0)
+        if np.any(flips):
+            loud = np.maximum(np.abs(signal_v[:, :-1]), np.abs(signal_v[:, 1:])) > self.noise[:, None]
+            signal, step = np.nonzero(flips & loud)
+            if signal.size:
+                signal_x, signal_a = rows @ xs, rows @ accelerations
+                self.brackets.append(np.column_stack([
+                    (k0 + step) * h, signal, signal_x[signal, step], signal_x[signal, step + 1],
+                    signal_v[signal, step], signal_v[signal, step + 1], signal_a[signal, step],
+                    signal_a[signal, step + 1]]))
+        out = self.recording.times
+        if out is None or self.next_out >= out.size:
+            return
+        ends = (k0 + np.arange(1, steps + 1)) * h
+        if last:
+            ends[-1] = self.t_end
+        hi = int(np.searchsorted(out, ends[-1], side="right"))
+        if hi <= self.next_out:
+            return
+        index = np.arange(self.next_out, hi)
+        step = np.searchsorted(ends, out[index], side="left")
+        self.outputs.append((index, (k0 + step) * h, xs[:, step], vs[:, step], accelerations[:, step],
+                             xs[:, step + 1], vs[:, step + 1], accelerations[:, step + 1]))
+        self.next_out = hi
 
 
 def _quintic(h, s0, s1, d0, d1, dd0, dd1):
@@ -212,10 +473,13 @@ def _poly(c, sigma, derivative=0):
 
 
 def _locate_extrema(brackets, h, log: _common.ExtremaLog) -> None:
-    """Critical points of the quintic interpolants inside the bracketing steps, added to `log`."""
+    """Critical points of the quintic interpolants inside the bracketing steps, added to `log`.
+
+    `brackets`: arrays of rows ``(t0, signal, s0, s1, d0, d1, dd0, dd1)``.
+    """
     if not brackets:
         return
-    data = np.array(brackets, dtype=float)
+    data = np.vstack(brackets)
     t0, signal = data[:, 0], data[:, 1].astype(int)
     c = _quintic(h, *data[:, 2:].T)
     ones = np.ones(len(data))
@@ -231,15 +495,18 @@ def _locate_extrema(brackets, h, log: _common.ExtremaLog) -> None:
         log.add(i, t, x)
 
 
-def _fill_history(history: _common.History | None, outputs, n) -> None:
-    """The time history at the output times on each step's quintic Hermite interpolant."""
+def _fill_history(history: _common.History | None, outputs, n, h) -> None:
+    """The time history at the output times on each step's quintic Hermite interpolant.
+
+    `outputs`: tuples ``(index, t0, x0, v0, a0, x1, v1, a1)``, the states of shape (n, m).
+    """
     if history is None or not outputs:
         return
-    index = np.array([o[0] for o in outputs])
-    t0 = np.array([o[1] for o in outputs])
-    h = outputs[0][2]
+    index = np.concatenate([o[0] for o in outputs])
+    t0 = np.concatenate([o[1] for o in outputs])
+    x0, v0, a0, x1, v1, a1 = (np.hstack([o[m] for o in outputs]) for m in range(2, 8))
     sigma = (history.times[index] - t0) / h
     for dof in range(n):
-        c = _quintic(h, *(np.array([o[3 + m][dof] for o in outputs]) for m in (0, 3, 1, 4, 2, 5)))
+        c = _quintic(h, x0[dof], x1[dof], v0[dof], v1[dof], a0[dof], a1[dof])
         history.displacement[dof, index] = _poly(c, sigma)
         history.velocity[dof, index] = _poly(c, sigma, 1) / h
