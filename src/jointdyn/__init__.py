@@ -35,12 +35,6 @@ jointdyn`` is cheap.
 from __future__ import annotations
 
 import importlib
-from importlib import metadata
-
-try:
-    __version__ = metadata.version("jointdyn")
-except metadata.PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0+unknown"
 
 #: Public name -> the module that defines it.
 _EXPORTS = {
@@ -61,7 +55,18 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
+def _version() -> str:
+    from importlib import metadata  # read when asked: importing it costs more than the rest of the package face
+
+    try:
+        return metadata.version("jointdyn")
+    except metadata.PackageNotFoundError:  # running from a source tree that is not installed
+        return "0+unknown"
+
+
 def __getattr__(name: str):
+    if name == "__version__":
+        return _version()
     if name in _EXPORTS:
         module = importlib.import_module(_EXPORTS[name])
         return module if module.__name__ == f"jointdyn.{name}" else getattr(module, name)

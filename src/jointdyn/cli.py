@@ -22,7 +22,8 @@ CRITERIA = ("average-damping", "range", "first-swing", "friction-damping-ratio",
 
 
 #: Flags of the library options they set, for messages.
-_FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant"}
+_FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant", "max_steps": "--max-steps",
+          "max_extrema": "--max-extrema"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -90,11 +91,41 @@ def _with_progress(total, description, run):
         return run(bar.update)
 
 
+class _RunProgress:
+    """``progress(done, total)`` for a library run: a bar on stderr once the run has taken a few seconds."""
+
+    DELAY = 2.0  # seconds before a bar appears
+
+    def __init__(self, description):
+        import time
+
+        self.description, self.start, self.bar, self.clock = description, time.perf_counter(), None, time.perf_counter
+
+    def __call__(self, done, total):
+        if self.bar is None:
+            if self.clock() - self.start < self.DELAY:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=float(total), desc=self.description, file=sys.stderr, disable=None, leave=False,
+                            unit_scale=True)
+        self.bar.update(float(done) - self.bar.n)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
+
+
 def cmd_simulate(args) -> int:
     from jointdyn import simulate
 
     model = io.load_model(args.model)
-    method = _validate.configure(args.method, simulate.METHODS, {"dt": args.dt, "n_modes": args.n_modes},
+    method = _validate.configure(args.method, simulate.METHODS, {"dt": args.dt, "n_modes": args.n_modes,
+                                                                 "max_steps": args.max_steps,
+                                                                 "max_extrema": args.max_extrema},
                                  "time integration", labels=_FLAGS)
     modes = io.read_modes(args.modes, model) if args.modes else None
     tracked = "all" if args.dofs is None else _dof_names(args.dofs, model)
@@ -104,7 +135,9 @@ def cmd_simulate(args) -> int:
 
         t_end = t_end or default_t_end(model.structure)
         times = np.linspace(0.0, t_end, 2001)
-    response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
+    with _RunProgress(f"simulate ({args.method})") as progress:
+        response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes,
+                                     extrema_dofs=tracked, progress=progress)
     print(response.summary(model.name))
     if args.plot:
         from jointdyn.plot.response import new_axes
@@ -270,6 +303,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
     p.add_argument("--dofs", metavar="NAMES", help="comma-separated DOF names whose extrema are located and plotted "
                    "(default: all; on a large model the extrema search of every DOF costs more than the integration)")
+    p.add_argument("--max-steps", type=_positive_int, metavar="N", help="rk4, stuck-modal: refuse a run of more than "
+                   "N steps (t_end / dt; default 10000000)")
+    p.add_argument("--max-extrema", type=_positive_int, metavar="N", help="exact: bound on the extrema recorded "
+                   "(default 1000000; an undamped run predicted to exceed it is refused)")
     outputs(p)
     p.set_defaults(run=cmd_simulate)
 

@@ -69,7 +69,6 @@ from pathlib import Path
 
 import numpy as np
 
-from jointdyn import truss
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
@@ -359,6 +358,8 @@ def _table_label(key: str) -> str:
 
 def _truss_model(table, name: str, base: Path, source: str) -> Model:
     """The :class:`Model` of a ``[truss]`` table (see the module docstring)."""
+    from jointdyn import truss  # scipy.sparse and scipy.linalg only for a truss model
+
     where = f"{source}: [truss]"
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table")
@@ -411,6 +412,8 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
 
 
 def _truss_jointed(where: str, value):
+    from jointdyn import truss  # scipy.sparse and scipy.linalg only for a truss model
+
     if isinstance(value, list):
         if not all(isinstance(i, int) and not isinstance(i, bool) for i in value):
             raise ModelError(f"{where}: `jointed` must be member indices (integers) or a table "
@@ -435,6 +438,8 @@ def _truss_jointed(where: str, value):
 
 
 def _truss_joints(where: str, table, base: Path):
+    from jointdyn import truss  # scipy.sparse and scipy.linalg only for a truss model
+
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table with `type` and the joint's parameters")
     _unknown(where, table, _joint_model_keys() | set(truss.MEMBER_KINDS))

@@ -27,8 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import linalg
 
+from jointdyn import _lazy
 from jointdyn.structure import Structure
 
 #: Eigenvalues closer than this (relative) form one repeated-frequency cluster.
@@ -79,7 +79,7 @@ def eigenmodes(stiffness: np.ndarray, mass: np.ndarray, n_modes: int | None = No
     n = mass.shape[0]
     count = n if n_modes is None else n_modes
     stiffness = 0.5 * (stiffness + stiffness.T)
-    eigenvalues, shapes = linalg.eigh(stiffness, mass, subset_by_index=[0, count - 1])
+    eigenvalues, shapes = _lazy.linalg().eigh(stiffness, mass, subset_by_index=[0, count - 1])
     return eigenvalues, fix_signs(shapes)
 
 
@@ -94,7 +94,9 @@ def stuck_modes(structure, n_modes: int | None = None):
 
 def stuck_eigenvalues(structure) -> np.ndarray:
     """All ``omega^2`` of the stuck structure (1/time^2), increasing; round-off negatives set to 0."""
-    values = linalg.eigvalsh(structure.stuck_stiffness(), structure.mass)
+    if structure.n_dof == 1:  # k / m, without importing scipy.linalg
+        return np.maximum(structure.stuck_stiffness()[0] / structure.mass[0, 0], 0.0)
+    values = _lazy.linalg().eigvalsh(structure.stuck_stiffness(), structure.mass)
     return np.maximum(values, 0.0)
 
 

@@ -19,9 +19,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
-from jointdyn import _validate
+from jointdyn import _lazy, _validate
 from jointdyn.results import Extrema, TimeResponse, per_dof
 from jointdyn.structure import Structure
 
@@ -192,7 +191,7 @@ def decouple(structure: Structure, x0) -> Coordinates:
     free = vectors[:, values <= 1e-10 * max(float(values[-1]), 0.0)]
     if free.shape[1] == 0 or free.shape[1] == n:
         return identity
-    return project(structure, scipy.linalg.null_space(free.T @ structure.mass), x0)
+    return project(structure, _lazy.linalg().null_space(free.T @ structure.mass), x0)
 
 
 def project(structure: Structure, basis, x0) -> Coordinates:
@@ -214,11 +213,11 @@ def project(structure: Structure, basis, x0) -> Coordinates:
 
 def fastest_rate(structure: Structure) -> float:
     """The highest stuck frequency ``omega_max`` (rad/time); without stiffness the fastest damping rate (1/time); else 1."""
-    squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), structure.mass)
+    squares = _lazy.linalg().eigvalsh(structure.stuck_stiffness(), structure.mass)
     top = float(np.max(squares))
     if top > 0.0:
         return math.sqrt(top)
-    rates = np.abs(scipy.linalg.eigvals(structure.damping, structure.mass))
+    rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
     rate = float(np.max(rates))
     return rate if rate > 0.0 else 1.0
 

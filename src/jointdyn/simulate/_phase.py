@@ -22,7 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+
+from jointdyn import _lazy
 
 from jointdyn.structure import JointElements
 
@@ -93,19 +94,19 @@ class StuckEquilibrium:
         self._joints = joints
         stiffness = structure.stuck_stiffness()
         self.stiffness = stiffness
-        squares = scipy.linalg.eigvalsh(stiffness, structure.mass)
+        squares = _lazy.linalg().eigvalsh(stiffness, structure.mass)
         self.available = bool(squares[-1] > 0.0 and squares[0] > 1e-12 * squares[-1])
         if self.available:
-            self._factor = scipy.linalg.cho_factor(stiffness)
+            self._factor = _lazy.linalg().cho_factor(stiffness)
             b = joints.connections
-            kinv_b = scipy.linalg.cho_solve(self._factor, b.T) if joints.n_elements else np.zeros((len(stiffness), 0))
+            kinv_b = _lazy.linalg().cho_solve(self._factor, b.T) if joints.n_elements else np.zeros((len(stiffness), 0))
             self._b_kinv_b = np.einsum("ji,ij->j", b, kinv_b)
 
     def equilibrium(self, sliders) -> np.ndarray:
         """``x_p`` for the given slider positions (length)."""
         joints = self._joints
         load = joints.connections.T @ (joints.stiffness * sliders)
-        return scipy.linalg.cho_solve(self._factor, load)
+        return _lazy.linalg().cho_solve(self._factor, load)
 
     def certify(self, displacement, velocity, sliders):
         """``x_p`` if no joint can slip again from this all-stuck state, else None."""
@@ -438,7 +439,7 @@ class ExpmPropagator(_PropagatorBase):
         self.q[n : 2 * n, n : 2 * n] = mapping.modal_damping * s[:, None] * s[None, :]
         self._damped = bool(np.any(damping != 0.0))
         self.chunk = 1.0 / self.max_rate if self.max_rate > 0 else 1.0
-        self._step = scipy.linalg.expm(self.a3 * self.chunk)
+        self._step = _lazy.linalg().expm(self.a3 * self.chunk)
         self._van_loan = {}
 
     def start(self, displacement, velocity, force) -> PhaseStart:
@@ -455,7 +456,7 @@ class ExpmPropagator(_PropagatorBase):
         while len(bounds) <= int(np.max(k, initial=0)):
             bounds.append(self._step @ bounds[-1])
         rest = t - k * self.chunk
-        exps = scipy.linalg.expm(self.a3[None, :, :] * rest[:, None, None])
+        exps = _lazy.linalg().expm(self.a3[None, :, :] * rest[:, None, None])
         starts = np.stack([bounds[i] for i in k])  # (m, 3n)
         return np.einsum("mij,mj->im", exps, starts)
 
@@ -500,7 +501,7 @@ class ExpmPropagator(_PropagatorBase):
             block[:size, :size] = -self.a3.T
             block[:size, size:] = self.q
             block[size:, size:] = self.a3
-            big = scipy.linalg.expm(block * h)
+            big = _lazy.linalg().expm(block * h)
             gram = big[size:, size:].T @ big[:size, size:]
             if len(self._van_loan) > 64:
                 self._van_loan.clear()

@@ -14,10 +14,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 
-from jointdyn import _validate
+from jointdyn import _lazy, _validate
 from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
 from jointdyn.simulate import _closed_form, _common, _phase
 from jointdyn.simulate._phase import EPS
@@ -209,6 +207,12 @@ def _taylor_sign(terms, tolerance, ratio):
     return signs
 
 
+def _optimize():
+    import scipy.optimize  # the general path's switch root finder, imported when first needed
+
+    return scipy.optimize
+
+
 class _ExactRun(_common.Run):
     """One integration: state, cache and collected output."""
 
@@ -229,7 +233,7 @@ class _ExactRun(_common.Run):
         self.n_rows = self.rows.shape[0]
         self.row_norm = np.sum(np.abs(self.rows), axis=1)
         self.mass_factor = np.linalg.cholesky(structure.mass)
-        self.inverse_mass = scipy.linalg.cho_solve((self.mass_factor, True), np.eye(self.n))
+        self.inverse_mass = _lazy.linalg().cho_solve((self.mass_factor, True), np.eye(self.n))
         self.cache = {}
         self.n_factorizations = 0
         self.n_fallback_phases = 0
@@ -571,7 +575,7 @@ class _PhaseScan:
             switches_on and all_stuck and owner.equilibrium.available and bool(np.any(owner.structure.damping))
         )
         for times in owner._grid(prop, tau_max):
-            owner.progress.update(t0 + times[0])
+            owner.progress.update(t0 + prev_t)
             obs = self.observe(times)
             stop_tau = None
             stop_interval = None
@@ -708,7 +712,7 @@ class _PhaseScan:
             elif fb > 0:
                 continue
             else:
-                root = scipy.optimize.brentq(f, a, b, xtol=4 * EPS * (t0 + b) + 1e-300, rtol=4 * EPS)
+                root = _optimize().brentq(f, a, b, xtol=4 * EPS * (t0 + b) + 1e-300, rtol=4 * EPS)
             best = min(best, root)
         if best < math.inf:
             return best, interval

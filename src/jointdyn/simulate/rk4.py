@@ -14,9 +14,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-import scipy.linalg
 
-from jointdyn import _validate
+from jointdyn import _lazy, _validate
 from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
 from jointdyn.simulate import _common, _phase
 from jointdyn.simulate._phase import EPS
@@ -113,10 +112,10 @@ class RK4(Integrator):
     def default_dt(self, structure) -> float:
         """1/200 of the shortest stuck period of `structure` (time); without stiffness 1/200 of the fastest damping time."""
         stuck = structure.stuck_stiffness()
-        top = float(np.max(scipy.linalg.eigvalsh(stuck, structure.mass)))
+        top = float(np.max(_lazy.linalg().eigvalsh(stuck, structure.mass)))
         if top > 0:
             return 2.0 * math.pi / math.sqrt(top) / 200.0
-        rates = np.abs(scipy.linalg.eigvals(structure.damping, structure.mass))
+        rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
         rate = float(np.max(rates))
         return 1.0 / (200.0 * rate) if rate > 0 else math.inf
 
@@ -141,7 +140,7 @@ class RK4(Integrator):
             )
         n = max(1, int(math.ceil(ratio)))
         h = t_end / n
-        squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), structure.mass)
+        squares = _lazy.linalg().eigvalsh(structure.stuck_stiffness(), structure.mass)
         omega = math.sqrt(max(float(np.max(squares)), 0.0))
         if omega * h > STABILITY_LIMIT:
             raise ValueError(
@@ -219,7 +218,7 @@ class _RK4Run(_common.Run):
         self.nj = joints.n_elements
         mass, damping, stiffness = structure.mass, structure.damping, structure.stiffness
         self.damping = damping
-        inverse_mass = scipy.linalg.cho_solve(scipy.linalg.cho_factor(mass), np.eye(n))
+        inverse_mass = _lazy.linalg().cho_solve(_lazy.linalg().cho_factor(mass), np.eye(n))
         self.inverse_mass = inverse_mass
         self.linear = np.hstack([inverse_mass @ stiffness, inverse_mass @ damping])  # a = -linear @ [x; v] - ...
         self.joint_load = inverse_mass @ joints.connections.T
@@ -350,7 +349,7 @@ class _RK4Run(_common.Run):
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
         a = self._acceleration(x, v, sliders)
         signal_rows = self.signal_rows
-        stuck_squares = scipy.linalg.eigvalsh(structure.stuck_stiffness(), structure.mass)
+        stuck_squares = _lazy.linalg().eigvalsh(structure.stuck_stiffness(), structure.mass)
         omega = math.sqrt(max(float(np.max(stuck_squares)), 0.0)) or 1.0
         x_ref = max(float(np.max(np.abs(x), initial=0.0)), float(np.max(joints.slip_force / joints.stiffness, initial=0.0))) or 1.0
         self.noise = 1e3 * EPS * omega * x_ref * np.sum(np.abs(signal_rows), axis=1)

@@ -25,9 +25,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-import scipy.linalg
 
-from jointdyn import _validate
+from jointdyn import _lazy, _validate
 from jointdyn.results import EnergyAccount, JointEvent, TimeResponse
 from jointdyn.simulate import _common, _phase
 from jointdyn.simulate._phase import EPS
@@ -46,6 +45,9 @@ CONDITION_LIMIT = 1.0e7
 #: Default step: the lowest stuck period over this number (see
 #: :class:`StuckModal`, *Accuracy*).
 DEFAULT_STEPS_PER_PERIOD = 400
+
+#: Default of :attr:`StuckModal.max_steps`.
+MAX_STEPS = 10_000_000
 
 _HOLD_DEGREE = {"linear": 1, "cubic": 3}
 _TAYLOR_RADIUS = 2.0  # |z| below which phi_k(z) is summed as a series ...
@@ -86,6 +88,11 @@ class StuckModal(Integrator):
         reduced basis of the lowest `n_modes` stuck modes, the static
         responses to unit joint forces (``K_s^-1 b_j``) and the release
         shape ``x0``, mass-orthonormalised (Galerkin projection; see *Notes*).
+    max_steps : int
+        Bound on the number of steps ``ceil(t_end / dt)`` (-, located
+        switches not counted); a run that needs more is refused before it
+        starts (``ValueError`` naming this option; CLI ``--max-steps``).
+        Default :data:`MAX_STEPS`.
 
     Notes
     -----
@@ -186,6 +193,7 @@ class StuckModal(Integrator):
     hold: str = "cubic"
     locate_switches: bool = True
     n_modes: int | None = None
+    max_steps: int = MAX_STEPS
 
     name: ClassVar[str] = "stuck-modal"
 
@@ -206,22 +214,32 @@ class StuckModal(Integrator):
             if self.n_modes < 1:
                 raise ValueError(f"`n_modes` must be at least 1, got {self.n_modes}")
             object.__setattr__(self, "n_modes", int(self.n_modes))
+        _validate.integer("max_steps", self.max_steps, 1)
 
     def default_dt(self, structure) -> float:
         """The lowest stuck period of `structure` over :data:`DEFAULT_STEPS_PER_PERIOD` (time)."""
         stuck = structure.stuck_stiffness()
-        squares = scipy.linalg.eigvalsh(stuck, structure.mass)
+        squares = _lazy.linalg().eigvalsh(stuck, structure.mass)
         positive = squares[squares > 1e-12 * max(float(np.max(squares)), 0.0)]
         if positive.size:
             return 2.0 * math.pi / math.sqrt(float(positive[0])) / DEFAULT_STEPS_PER_PERIOD
-        rates = np.abs(scipy.linalg.eigvals(structure.damping, structure.mass))
+        rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
         rate = float(np.max(rates))
         return 1.0 / (DEFAULT_STEPS_PER_PERIOD * rate) if rate > 0 else math.inf
 
-    def integrate(self, model, t_end: float, recording) -> TimeResponse:
+    def integrate(self, model, t_end: float, recording, progress=None) -> TimeResponse:
         """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
         start_clock = time.perf_counter()  # the decomposition counts in the wall time
-        return _StuckModalRun(self, model, t_end, recording).run(start_clock)
+        dt = self.dt if self.dt is not None else self.default_dt(model.structure)
+        if math.isfinite(dt) and t_end / dt > self.max_steps:
+            raise ValueError(
+                f"stuck-modal: t_end / dt = {t_end:.6g} / {dt:.6g} = {t_end / dt:.3g} steps, more than max_steps = "
+                f"{self.max_steps}; raise `max_steps` on the method (CLI --max-steps), use a larger `dt` or a "
+                f"shorter `t_end`"
+            )
+        run = _StuckModalRun(self, model, t_end, recording)
+        run.progress = _common.Progress(progress, max(1, int(math.ceil(t_end / dt))) if math.isfinite(dt) else 1000)
+        return run.run(start_clock)
 
 
 # --------------------------------------------------------------------------
@@ -288,12 +306,12 @@ def _reduced_basis(structure: Structure, x0, n_modes: int):
     n = structure.n_dof
     stiffness = structure.stuck_stiffness()
     mass = structure.mass
-    _, shapes = scipy.linalg.eigh(stiffness, mass, subset_by_index=[0, min(n_modes, n) - 1])
+    _, shapes = _lazy.linalg().eigh(stiffness, mass, subset_by_index=[0, min(n_modes, n) - 1])
     try:
-        factor = scipy.linalg.cho_factor(stiffness)
+        factor = _lazy.linalg().cho_factor(stiffness)
     except np.linalg.LinAlgError:
         raise ValueError("`n_modes` needs a positive definite stuck stiffness (a supported structure)") from None
-    static = scipy.linalg.cho_solve(factor, structure.connections.reshape(-1, n).T)
+    static = _lazy.linalg().cho_solve(factor, structure.connections.reshape(-1, n).T)
     columns = np.column_stack([shapes, static, np.asarray(x0, dtype=float)])
     norms = np.linalg.norm(columns, axis=0)
     columns = columns[:, norms > 0.0] / norms[norms > 0.0]
@@ -476,6 +494,7 @@ class _StuckModalRun(_common.Run):
 
     def __init__(self, method: StuckModal, model, t_end, recording: _common.Recording):
         super().__init__(method, model, t_end, recording)
+        self.progress = _common.Progress(None, 1)
         coordinates = _common.decouple(self.original, model.initial_displacement)
         basis, offset, structure, eta0 = coordinates.basis, coordinates.offset, coordinates.structure, coordinates.x0
         if method.n_modes is not None and method.n_modes + structure.n_joints + 1 < structure.n_dof:
@@ -926,6 +945,7 @@ class _StuckModalRun(_common.Run):
             if reached:
                 k += 1
                 t = t_grid
+                self.progress.update(k)
             else:
                 t = t + seg.tau
             q = seg.q1
