@@ -382,8 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="wall time and accuracy of every method, ratios measured in one run")
     p.add_argument("--out", default="jointdyn-bench", help="output folder (default: jointdyn-bench)")
-    p.add_argument("--sections", nargs="+", choices=["single-dof", "two-dof", "truss", "agreement", "scaling"],
-                   default=["single-dof", "two-dof", "truss", "agreement", "scaling"])
+    p.add_argument("--sections", nargs="+", choices=["single-dof", "two-dof", "truss", "agreement", "scaling", "speed"],
+                   default=["single-dof", "two-dof", "truss", "agreement", "scaling", "speed"])
     p.set_defaults(run=cmd_bench)
     return parser
 
