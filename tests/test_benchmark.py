@@ -62,3 +62,30 @@ def test_interleaved_best_takes_turns_and_reports_time_per_call():
     best = benchmark.interleaved_best(runs, rounds=2)
     assert order == ["a", "a", "b", "b", "b"] * 2
     assert best["b"] >= 0.002 and 0 < best["a"] < best["b"]
+
+
+@pytest.mark.parametrize("eps", examples.FIGURE_2_EPS)
+def test_speed_bound_is_the_same_motion_as_the_exact_method(eps):
+    from jointdyn import benchmark_speed
+    from jointdyn.simulate import simulate
+
+    model = examples.single_dof(eps)
+    bound = benchmark_speed.closed_form_bound(*benchmark_speed._sdf_parameters(model), 200.0)
+    exact = simulate(model, 200.0).extrema[0]
+    assert len(bound) == len(exact)
+    np.testing.assert_allclose([b[0] for b in bound], exact.times, rtol=0, atol=1e-10)
+    np.testing.assert_allclose([b[1] for b in bound], exact.values, rtol=0, atol=1e-12)
+
+
+def test_speed_opensees_row_reaches_its_accuracy():
+    from jointdyn import benchmark_speed
+    from jointdyn.simulate import simulate
+
+    make = benchmark_speed._opensees()
+    if make is None:
+        pytest.skip("the optional opensees package is not installed")
+    model = examples.single_dof(0.5)
+    parameters = benchmark_speed._sdf_parameters(model)
+    exact = simulate(model, 60.0).extrema[0]
+    dt, error = benchmark_speed.opensees_at_accuracy(make, parameters, 60.0, exact)
+    assert error <= 1e-4 and dt < 0.2

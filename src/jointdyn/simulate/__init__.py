@@ -3,9 +3,12 @@
 One driver, :func:`simulate`, and one class per method in :data:`METHODS`:
 
 - :class:`~jointdyn.simulate.exact.Exact` (``"exact"``): event-driven, each
-  linear phase in closed form; exact up to round-off. The reference.
+  linear phase in closed form; exact up to round-off. The reference. A
+  single DOF runs entirely in closed form (switches and extrema too,
+  :mod:`jointdyn.simulate._closed_form`).
 - :class:`~jointdyn.simulate.rk4.RK4` (``"rk4"``): fixed-step classical
   Runge-Kutta, the paper's reference; its order drops at stick/slip switches.
+  Steps between changes of joint state are computed in affine blocks.
 - :class:`~jointdyn.simulate.stuck_modal.StuckModal` (``"stuck-modal"``):
   fixed steps, exact in the modes of the all-stuck structure with the
   slider positions as held inputs; one eigen-decomposition in all, so it
