@@ -311,3 +311,39 @@ def test_reduced_basis():
     assert errors[1] < errors[0] < 2e-2
     same = simulate(model, 0.1 * period, method=StuckModal(dt=period / 100, n_modes=24))
     assert same.diagnostics["n_modes"] == full.diagnostics["n_modes"]
+
+
+@pytest.mark.parametrize("case", ["sdf", "two-dof, modes and history", "chain", "truss, reduced basis"])
+def test_stuck_blocks_agree_with_single_steps(case):
+    from jointdyn.benchmark import _chain, _truss, first_mode
+
+    if case == "sdf":
+        model, t_end, kwargs, method = examples.single_dof(0.5), 80.0, {}, {}
+    elif case.startswith("two-dof"):
+        model = examples.two_dof(0.1, (0.0, 4.0))
+        kwargs = dict(modes=first_mode(model)[1], output_times=np.linspace(0.0, 60.0, 301))
+        t_end, method = 60.0, {}
+    elif case == "chain":
+        model, method, kwargs = _chain(30, 5), {}, {}
+        t_end = 3 * first_mode(model)[0]
+    else:
+        model, method, kwargs = _truss(4, 4, tip_load=300.0), {"n_modes": 8}, {}
+        t_end = 5 * first_mode(model)[0]
+        kwargs = dict(modes=first_mode(model)[1])
+    blocks = simulate(model, t_end, method=StuckModal(**method), **kwargs)
+    single = simulate(model, t_end, method=StuckModal(batched=False, **method), **kwargs)
+    scale = float(np.max(np.abs(model.initial_displacement)))
+    assert [(e.joint, e.kind, e.direction) for e in blocks.events] == [(e.joint, e.kind, e.direction) for e in single.events]
+    np.testing.assert_allclose([e.time for e in blocks.events], [e.time for e in single.events], rtol=0, atol=1e-11 * t_end)
+    for a, b in zip(blocks.extrema + (blocks.modal_extrema or ()), single.extrema + (single.modal_extrema or ())):
+        assert len(a) == len(b)
+        np.testing.assert_allclose(a.times, b.times, rtol=0, atol=1e-10 * t_end)
+        np.testing.assert_allclose(a.values, b.values, rtol=0, atol=1e-10 * scale)
+    for field in ("remaining", "viscous", "friction"):
+        assert getattr(blocks.energy, field) == pytest.approx(getattr(single.energy, field), abs=1e-10 * single.energy.initial)
+    if blocks.displacement is not None:
+        np.testing.assert_allclose(blocks.displacement, single.displacement, rtol=0, atol=1e-11 * scale)
+        np.testing.assert_allclose(blocks.velocity, single.velocity, rtol=0, atol=1e-10 * scale)
+    assert blocks.n_steps == single.n_steps
+    with pytest.raises(TypeError, match="batched"):
+        StuckModal(batched="yes")

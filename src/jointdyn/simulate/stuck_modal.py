@@ -93,6 +93,11 @@ class StuckModal(Integrator):
         switches not counted); a run that needs more is refused before it
         starts (``ValueError`` naming this option; CLI ``--max-steps``).
         Default :data:`MAX_STEPS`.
+    batched : bool
+        True (default, with `locate_switches`): steps in which every joint
+        stays stuck are computed in blocks (see *Notes*, **Stuck blocks**).
+        False: every step on its own (the reference of the blocks; the same
+        result to round-off).
 
     Notes
     -----
@@ -176,6 +181,16 @@ class StuckModal(Integrator):
     joint forces). The linear part is then no longer exact; measure its
     error against the full basis.
 
+    **Stuck blocks.** While every joint is stuck the sliders are constant,
+    ``q' = lambda q + H y`` has the closed form
+    ``q(t) = q* + exp(lambda t) (q(0) - q*)``, ``q* = -H y / lambda``, and a
+    block of grid steps is evaluated at once. Each step of the block is
+    checked as a single step would be (no joint force over or at its
+    limit at the step end, no interior maximum of a switch function that
+    may reach zero); the block ends before the first step that fails, and
+    that step is taken on its own. Extrema and history of the block are
+    located on the same closed form (vectorised safeguarded Newton).
+
     **Stopping, rest position.** As :class:`~jointdyn.simulate.rk4.RK4`:
     ``rest_position`` is the all-stuck equilibrium if nothing slips in the
     last step and the energy certificate of
@@ -194,6 +209,7 @@ class StuckModal(Integrator):
     locate_switches: bool = True
     n_modes: int | None = None
     max_steps: int = MAX_STEPS
+    batched: bool = True
 
     name: ClassVar[str] = "stuck-modal"
 
@@ -215,6 +231,8 @@ class StuckModal(Integrator):
                 raise ValueError(f"`n_modes` must be at least 1, got {self.n_modes}")
             object.__setattr__(self, "n_modes", int(self.n_modes))
         _validate.integer("max_steps", self.max_steps, 1)
+        if not isinstance(self.batched, bool):
+            raise TypeError(f"`batched` must be True or False, got {self.batched!r}")
 
     def default_dt(self, structure) -> float:
         """The lowest stuck period of `structure` over :data:`DEFAULT_STEPS_PER_PERIOD` (time)."""
@@ -891,7 +909,21 @@ class _StuckModalRun(_common.Run):
         n_steps = n_located = stalls = 0
         t = 0.0
         k = 0
+        block = self.FIRST_BLOCK
+        batch = self.locate and method.batched and bool(np.all(np.abs(modal.lam) > 0.0))
         while k < n_grid:
+            if batch and k + 1 < n_grid and t == k * h and not np.any(status):
+                done, state = self._stuck_block(k, h, min(block, n_grid - 1 - k), q, y, carry, history)
+                if done:
+                    q, carry, work_block, (stretch, rate, accel, signal_v, signal_a) = state
+                    work += work_block
+                    n_steps += done
+                    k += done
+                    t = k * h
+                    block = min(2 * block, self.MAX_BLOCK) if done == block else self.FIRST_BLOCK
+                    self.progress.update(k)
+                    continue
+                block = self.FIRST_BLOCK
             t_grid = self.t_end if k + 1 == n_grid else (k + 1) * h
             on_grid = t == k * h
             coef = regular if on_grid else self._coefficients(t_grid - t)
@@ -978,6 +1010,154 @@ class _StuckModalRun(_common.Run):
                 rest_position.setflags(write=False)
         diagnostics = {"dt": h, "n_modes": modal.m, "n_located": n_located, "condition": modal.condition}
         return self.response(events, rest_position, y, energy, n_steps, time.perf_counter() - start_clock, diagnostics)
+
+    # -- stuck blocks ----------------------------------------------------------
+    FIRST_BLOCK = 32
+    MAX_BLOCK = 1024
+
+    def _stuck_block(self, k0, h, count, q0, y, carry, history):
+        """Up to `count` grid steps from step `k0` with every joint stuck, at once (see :class:`StuckModal`).
+
+        Returns ``(steps done, (q, carry, work, end values))``, or ``(0, None)``
+        if the first step must be taken on its own.
+        """
+        modal = self.system
+        lam = modal.lam
+        joints = self.joints
+        nj = self.nj
+        u = modal.input @ y if nj else np.zeros_like(q0)
+        fixed = -u / lam  # q*
+        offsets = np.arange(count + 1) * h
+        states = fixed[:, None] + np.exp(lam[:, None] * offsets[None, :]) * (q0 - fixed)[:, None]
+        states[:, 0] = q0
+        rows = self.all_rows
+        values = np.real(rows @ states)
+        rates = np.real(rows @ (lam[:, None] * states))
+        accels = np.real(rows @ (lam[:, None] * (lam[:, None] * states + u[:, None])))
+        good = count
+        if nj:
+            kd, mun = joints.stiffness, joints.slip_force
+            stretch, rate = values[:nj], rates[:nj]
+            force = kd[:, None] * (stretch - y[:, None])  # (nj, count + 1)
+            # a step whose end force is at or over the limit, or whose switch functions may peak at zero
+            # inside (the checks of _first_switch and _classify for an all-stuck step)
+            bad = np.any(np.abs(force[:, 1:]) >= mun[:, None] * (1.0 - _FORCE_TOLERANCE), axis=0)
+            turning = np.any(rate[:, :-1] * rate[:, 1:] < 0.0, axis=0)
+            check = np.flatnonzero(turning & ~bad)
+            if check.size:
+                slope_tol = (kd * self.rate_tolerance)[:, None]
+                tol = (_FORCE_TOLERANCE * mun)[:, None]
+                for sign in (1.0, -1.0):
+                    f0 = sign * force[:, check] - mun[:, None]
+                    f1 = sign * force[:, check + 1] - mun[:, None]
+                    d0 = sign * kd[:, None] * rate[:, check]
+                    d1 = sign * kd[:, None] * rate[:, check + 1]
+                    tangent = ~(f1 > tol) & (d0 > slope_tol) & (d1 < -slope_tol)
+                    if np.any(tangent):
+                        ji, si = np.nonzero(tangent)
+                        reach = self._may_reach(f0[ji, si], f1[ji, si], d0[ji, si] * h, d1[ji, si] * h)
+                        bad[check[si[reach]]] = True
+            if np.any(bad):
+                good = int(np.argmax(bad))
+        if good == 0:
+            return 0, None
+        states = states[:, :good + 1]
+        signal_v, signal_a = rates[nj:, :good + 1], accels[nj:, :good + 1]
+        carry = self._block_extrema(k0, h, states, fixed, signal_v, signal_a, carry)
+        work = 0.0
+        if nj:
+            stretch = values[:nj, :good + 1]
+            work = float(np.sum((joints.stiffness * y) @ (stretch[:, 1:] - stretch[:, :-1])))
+        if history is not None:
+            t0 = k0 * h
+            lo, hi = history.pending(t0, (k0 + good) * h, False)
+            if hi > lo:
+                times = history.times[lo:hi] - t0
+                step = np.clip(np.floor(times / h).astype(int), 0, good - 1)
+                local = np.clip(times - step * h, 0.0, h)
+                q = fixed[:, None] + np.exp(lam[:, None] * local[None, :]) * (states[:, step] - fixed[:, None])
+                dof_rows = self.dof_rows
+                history.fill(lo, hi, np.real(dof_rows @ q) + self.offset[:, None], np.real(dof_rows @ (lam[:, None] * q)))
+        end = (values[:nj, good], rates[:nj, good], accels[:nj, good], rates[nj:, good], accels[nj:, good])
+        return good, (states[:, good].copy(), carry, work, end)
+
+    def _block_extrema(self, k0, h, states, fixed, signal_v, signal_a, carry):
+        """:meth:`_extrema` for the steps of a stuck block; returns the sign carry at its end."""
+        noise = self.signal_noise[:, None]
+        v0, v1 = signal_v[:, :-1], signal_v[:, 1:]
+        a0, a1 = signal_a[:, :-1], signal_a[:, 1:]
+        steps = v1.shape[1]
+        signs = np.where(np.abs(v1) > noise, np.sign(v1), 0.0)
+        # the carry before each step: the last clear sign (forward fill)
+        index = np.where(signs != 0.0, np.arange(steps)[None, :], -1)
+        index = np.maximum.accumulate(index, axis=1)
+        filled = np.where(index >= 0, np.take_along_axis(signs, np.maximum(index, 0), axis=1), carry[:, None])
+        before = np.column_stack([carry, filled[:, :-1]])
+        sign1 = filled
+        loud = np.maximum(np.abs(v0), np.abs(v1)) > noise
+        change = (sign1 != before) & (before != 0) & loud
+        tangent = (sign1 == before) & (before * a0 < 0) & (before * a1 > 0) & loud
+        if not (np.any(change) or np.any(tangent)):
+            return sign1[:, -1]
+        lam = self.system.lam
+        rows = self.signal_rows
+        diff = states - fixed[:, None]  # (m, steps + 1)
+
+        def evaluate(signal, step, derivative):
+            r, d = rows[signal], diff[:, step].T  # (B, m)
+
+            def f(t, i):
+                e = np.exp(lam[None, :] * t[:, None]) * d[i]
+                power = lam ** derivative
+                if derivative == 1:
+                    first = np.real(np.sum(r[i] * (lam * fixed)[None, :], axis=1) + np.sum(r[i] * power * e, axis=1))
+                else:
+                    first = np.real(np.sum(r[i] * power * e, axis=1))
+                return first, np.real(np.sum(r[i] * (power * lam) * e, axis=1))
+            return f
+
+        sig, step = np.nonzero(change)
+        lo, hi = np.zeros(sig.size), np.full(sig.size, h)
+        f_lo, f_hi = v0[sig, step], v1[sig, step]
+        index, steps_of = [sig], [step]
+        lows, highs, flo, fhi = [lo], [hi], [f_lo], [f_hi]
+        if np.any(tangent):
+            ts, tj = np.nonzero(tangent)
+            t_min = _newton_bracketed(evaluate(ts, tj, 2), np.zeros(ts.size), np.full(ts.size, h), a0[ts, tj],
+                                      a1[ts, tj], h * a0[ts, tj] / (a0[ts, tj] - a1[ts, tj]), 1e-6 * h)
+            v_min, _ = evaluate(ts, tj, 1)(t_min, np.arange(ts.size))
+            split = (np.sign(v_min) != before[ts, tj]) & (np.abs(v_min) > self.signal_noise[ts])
+            if np.any(split):
+                ts, tj, tm, vm = ts[split], tj[split], t_min[split], v_min[split]
+                index += [ts, ts]
+                steps_of += [tj, tj]
+                lows += [np.zeros(ts.size), tm]
+                highs += [tm, np.full(ts.size, h)]
+                flo += [v0[ts, tj], vm]
+                fhi += [vm, v1[ts, tj]]
+        sig, step = np.concatenate(index).astype(int), np.concatenate(steps_of).astype(int)
+        if sig.size:
+            a, b = np.concatenate(lows), np.concatenate(highs)
+            fa, fb = np.concatenate(flo), np.concatenate(fhi)
+            noise_b = self.signal_noise[sig]
+            quiet_a = (fa * fb > 0) & (np.abs(fa) <= noise_b)
+            quiet_b = (fa * fb > 0) & (np.abs(fb) <= noise_b) & ~quiet_a
+            fa = np.where(quiet_a, 0.0, fa)
+            fb = np.where(quiet_b, 0.0, fb)
+            keep = fa * fb <= 0
+            sig, step, a, b, fa, fb = sig[keep], step[keep], a[keep], b[keep], fa[keep], fb[keep]
+            whole = (a == 0.0) & (b == h)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                secant = a + (b - a) * fa / (fa - fb)
+            guess = np.where(whole, _hermite_guess(v0[sig, step], v1[sig, step], a0[sig, step], a1[sig, step], h),
+                             secant)
+            xtol = 4 * EPS * ((k0 + step) * h + h) + 1e-300
+            roots = _newton_bracketed(evaluate(sig, step, 1), a, b, fa, fb, guess, xtol, 0.1 * noise_b[keep])
+            e = np.exp(lam[None, :] * roots[:, None]) * diff[:, step].T
+            x = np.real(np.sum(rows[sig] * (fixed[None, :] + e), axis=1)) + self.signal_offset[sig]
+            for i, t, value in zip(sig, (k0 + step) * h + roots, x):
+                self.log.add(i, float(t), value)
+        return sign1[:, -1]
 
     # -- helpers of the run -------------------------------------------------
     @staticmethod
