@@ -6,7 +6,8 @@ rounds), so that the ratios compare like with like on a shared machine:
 
 - *previous*: the implementation the fast paths replaced, kept callable as
   the reference they are tested against: ``Exact(kernel="general")`` (the
-  n-DOF event machinery) and ``RK4(batched=False)`` (one step at a time);
+  n-DOF event machinery), ``RK4(batched=False)`` and
+  ``StuckModal(batched=False)`` (one step at a time);
 - *bound*: the same closed forms in plain Python floats without any of the
   round-off safeguards (:func:`closed_form_bound`, single DOF), the cost
   floor of an interpreted implementation;
@@ -380,11 +381,20 @@ def truss_rows(progress=None) -> list[Row]:
     tip_dofs = np.flatnonzero(np.any(built.tip_matrix() != 0.0, axis=0))
     tip = [int(tip_dofs[np.argmax(np.abs(model.initial_displacement[tip_dofs]))])]  # the tip DOF that moves most
     for label, dofs, target in (("tip DOF", tip, TARGETS["truss_tip"]), ("all DOFs", "all", TARGETS["truss_all"])):
-        start = time.perf_counter()
-        response = simulate(model, t_end, method=StuckModal(), modes=shapes, extrema_dofs=dofs)
-        wall = time.perf_counter() - start
-        rows.append(Row(case, f"stuck-modal 20 periods, {label}", wall, f"{len(response.events)} events", "",
-                        f"<= {target:g} s", "yes" if wall <= target else "no"))
+        results = {}
+
+        def run(batched):
+            results[batched] = simulate(model, t_end, method=StuckModal(batched=batched), modes=shapes,
+                                        extrema_dofs=dofs)
+
+        times = interleaved_best({True: (lambda: run(True), 1), False: (lambda: run(False), 1)}, rounds=1)
+        scale = float(np.max(np.abs(model.initial_displacement)))
+        agreement = extrema_error(results[False], results[True], scale)
+        rows.append(Row(case, f"stuck-modal 20 periods, {label}", times[True],
+                        f"{len(results[True].events)} events; vs single steps {agreement:.1e} x0",
+                        f"{times[False] / times[True]:.1f}x faster than previous", f"<= {target:g} s",
+                        "yes" if times[True] <= target else "no"))
+        rows.append(Row(case, f"previous: StuckModal(batched=False), {label}", times[False], ""))
         if progress:
             progress()
     return rows

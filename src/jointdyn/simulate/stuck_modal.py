@@ -535,6 +535,7 @@ class _StuckModalRun(_common.Run):
         self.dof_rows = basis @ modal.to_internal if recording.times is not None else None
         self.stretch_rows = self.joints.connections @ modal.to_internal  # (n_joints, m)
         self.all_rows = np.vstack([self.stretch_rows, self.signal_rows])
+        self.all_rows_split = np.hstack([self.all_rows.real, -self.all_rows.imag])  # Re(R z) = [Re R, -Im R] [Re z; Im z]
         self.stiffness_stuck = structure.stuck_stiffness()
         self.omega_ref = modal.omega_max or (modal.max_rate or 1.0)
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
@@ -707,9 +708,13 @@ class _StuckModalRun(_common.Run):
         """At the segment end: stretch, rate and acceleration of the joints; rate and acceleration of the signals."""
         return self._values(seg.q1, seg.u1)
 
+    def _real_rows(self, columns):
+        """``Re(all_rows @ columns)`` as one real product (half the work of the complex one)."""
+        return self.all_rows_split @ np.concatenate([columns.real, columns.imag])
+
     def _values(self, q, u):
         lam = self.system.lam
-        out = np.real(self.all_rows @ np.column_stack([q, lam * q, lam * (lam * q + u)]))
+        out = self._real_rows(np.column_stack([q, lam * q, lam * (lam * q + u)]))
         nj = self.nj
         return out[:nj, 0], out[:nj, 1], out[:nj, 2], out[nj:, 1], out[nj:, 2]
 
@@ -1030,10 +1035,8 @@ class _StuckModalRun(_common.Run):
         offsets = np.arange(count + 1) * h
         states = fixed[:, None] + np.exp(lam[:, None] * offsets[None, :]) * (q0 - fixed)[:, None]
         states[:, 0] = q0
-        rows = self.all_rows
-        values = np.real(rows @ states)
-        rates = np.real(rows @ (lam[:, None] * states))
-        accels = np.real(rows @ (lam[:, None] * (lam[:, None] * states + u[:, None])))
+        stacked = np.hstack([states, lam[:, None] * states, lam[:, None] * (lam[:, None] * states + u[:, None])])
+        values, rates, accels = np.split(self._real_rows(stacked), 3, axis=1)
         good = count
         if nj:
             kd, mun = joints.stiffness, joints.slip_force
