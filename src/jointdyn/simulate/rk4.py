@@ -366,19 +366,29 @@ class _RK4Run(_common.Run):
         events = []
         viscous = friction = 0.0
         k = 0
-        block = self.FIRST_BLOCK
         single = not self.method.batched
+        lengths = {}  # pattern -> how long it lasted last time (steps), the first block size when it comes back
+        run_length = 0  # steps of the current pattern so far
+        size = self.FIRST_BLOCK
         while k < n_steps:
             result = None
             if n_steps - k > 1 and not single:
                 pattern = np.where(moving, force_sign, 0)
-                result = self._block(np.concatenate([x, v]), sliders, pattern, min(block, n_steps - k - 1))
+                key = pattern.tobytes()
+                if run_length == 0:
+                    size = lengths.get(key, self.FIRST_BLOCK)
+                size = min(size, n_steps - k - 1)
+                result = self._block(np.concatenate([x, v]), sliders, pattern, size)
             if result is not None:
                 states, accelerations, sliders, dv, df = result
-                full = states.shape[1] - 1 == block
-                # the next block: twice as long after a full one, else as long as this pattern lasted
-                block = min(2 * block if full else max(self.FIRST_BLOCK, 2 * (states.shape[1] - 1)), self.MAX_BLOCK)
-                single = not full  # the next step leaves the pattern: take it one at a time
+                done = states.shape[1] - 1
+                run_length += done
+                if done == size:  # the pattern goes on: a longer block next
+                    size = min(2 * size, self.MAX_BLOCK)
+                else:  # the next step leaves the pattern: take it one at a time
+                    lengths[key] = min(max(self.FIRST_BLOCK, run_length + run_length // 4 + 1), self.MAX_BLOCK)
+                    run_length = 0
+                    single = True
                 xs, vs = states[:n], states[n:]
             else:
                 t1 = (k + 1) * h
@@ -389,6 +399,7 @@ class _RK4Run(_common.Run):
                 xs, vs = np.column_stack([x, x1]), np.column_stack([v, v1])
                 accelerations = np.column_stack([a, a1])
                 single = not self.method.batched
+                run_length = 0
             viscous += dv
             friction += df
             steps = xs.shape[1] - 1
