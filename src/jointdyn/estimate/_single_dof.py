@@ -106,6 +106,14 @@ class SingleDof(NamedTuple):
         omega_d = _decay.damped_frequency(omega_n, zeta)
         return {"stiffness": stiffness, "damping": damping, "omega_n": omega_n, "zeta": zeta, "omega_d": omega_d}
 
+    def half_cycle(self, amplitude: float) -> tuple[float, float]:
+        """``(omega_d, zeta)`` of :meth:`instantaneous_properties` at `amplitude`, without the dict (the Half-Cycle loop)."""
+        joint_stiffness, joint_dissipation = self.joint_terms(amplitude)
+        stiffness = self.stiffness + joint_stiffness
+        omega_n = math.sqrt(stiffness / self.mass)
+        zeta = (self.damping + joint_dissipation / omega_n) / (2.0 * math.sqrt(self.mass * stiffness))
+        return (omega_n * math.sqrt(1.0 - zeta**2) if zeta < 1.0 else 0.0), zeta
+
     def mean_joint_terms(self, lower: float, upper: float) -> tuple[float, float]:
         """Means of :meth:`joint_terms` over displacement amplitudes ``[lower, upper]`` (length).
 

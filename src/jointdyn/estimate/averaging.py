@@ -150,7 +150,9 @@ def decay_with_handover(x0, b_lin, sigma, omega_d, sigma_stuck, omega_d_stuck, t
         times = np.concatenate((times, more_t))
         values = np.concatenate((values, more_v))
     # the uniform grid with t_switch in its place; the averaged decay holds up to and including it
-    grid = np.linspace(0.0, float(t_end), n_envelope)
+    grid = np.arange(n_envelope, dtype=float)  # np.linspace(0, t_end, n_envelope) to the bit, a fifth of its cost
+    grid *= float(t_end) / (n_envelope - 1)
+    grid[-1] = float(t_end)
     i = int(grid.searchsorted(t_switch))
     if i < len(grid) and grid[i] == t_switch:
         envelope_time = grid

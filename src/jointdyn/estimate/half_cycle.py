@@ -58,13 +58,12 @@ def _half_cycle_extrema(structure, x0: float, t_end: float, max_extrema: int):
     t = 0.0
     times, values = [], []
     while abs(value) > stuck_limit:
-        props = sdf.instantaneous_properties(abs(value))
-        half_period = math.pi / props["omega_d"] if props["omega_d"] > 0.0 else math.inf  # inf: overdamped
+        omega_d, zeta = sdf.half_cycle(abs(value))
+        half_period = math.pi / omega_d if omega_d > 0.0 else math.inf  # inf: overdamped
         if t + half_period > t_end:
             return np.array(times), np.array(values)
         if len(times) >= max_extrema:
             raise RuntimeError(f"half-cycle: more than {max_extrema} extrema before t_end = {t_end}")
-        zeta = props["zeta"]
         t = t + half_period
         value = -value * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta**2))
         times.append(t)
