@@ -216,6 +216,20 @@ def opensees_at_accuracy(make, parameters, t_end, reference, tolerance=1e-4):
     return dt, (float(np.max(np.abs(values - reference.values))) / scale if len(times) == len(reference) else math.inf)
 
 
+def _tracked_agreement(reference, other, scale) -> float:
+    """``max |x - x_ref| / scale`` over the extrema of the tracked DOFs and modes; inf if a count differs."""
+    worst = 0.0
+    pairs = list(zip(reference.extrema, other.extrema)) + list(zip(reference.modal_extrema or (), other.modal_extrema or ()))
+    for ref, ext in pairs:
+        if ref is None:
+            continue
+        if len(ref) != len(ext):
+            return math.inf
+        if len(ref):
+            worst = max(worst, float(np.max(np.abs(ext.values - ref.values))) / scale)
+    return worst
+
+
 def _wall(run) -> float:
     start = time.perf_counter()
     run()
@@ -314,14 +328,17 @@ def rk4_rows(progress=None) -> list[Row]:
 
 def estimate_rows(progress=None) -> list[Row]:
     from jointdyn.estimate import AmplitudeAveraging, HalfCycle
-    from jointdyn.joints import jenkins
 
     model = examples.single_dof(0.5)
-    b0_star = 5.0
     aa, hc = AmplitudeAveraging(), HalfCycle()
+    mass, stiffness, damping, _, _, x0 = _sdf_parameters(model)
+    joint = model.structure.joints[0]
 
-    def bound():  # the closed forms AA needs: kbar*, cbar* at one B0* (scalar math)
-        return jenkins.average_stiffness_star(b0_star), jenkins.average_damping_star(b0_star)
+    def bound():  # the AA linearisation in plain floats: the joint's closed-form means, omega and zeta
+        k_mean, d_mean = joint.mean_coefficients(joint.linear_limit, x0)
+        total = stiffness + k_mean
+        omega = math.sqrt(total / mass)
+        return omega, (damping + d_mean / omega) / (2.0 * math.sqrt(mass * total))
 
     runs = {"aa": (lambda: aa.estimate(model, 100.0), 200), "hc": (lambda: hc.estimate(model, 100.0), 200),
             "bound": (bound, 2000)}
@@ -329,9 +346,10 @@ def estimate_rows(progress=None) -> list[Row]:
     rows = []
     for key, name in (("aa", "Amplitude Averaging"), ("hc", "Half-Cycle")):
         rows.append(Row("estimate SDF eps=0.5, t=100", f"{name} per call", times[key], "",
-                        f"{times[key] / times['bound']:.0f}x the closed forms' cost", f"<= {TARGETS['estimate'] * 1e6:g} us",
+                        f"{times[key] / times['bound']:.0f}x the bound", f"<= {TARGETS['estimate'] * 1e6:g} us",
                         "yes" if times[key] <= TARGETS["estimate"] else "no"))
-    rows.append(Row("estimate SDF eps=0.5, t=100", "bound: kbar*, cbar* closed forms", times["bound"], ""))
+    rows.append(Row("estimate SDF eps=0.5, t=100", "bound: AA linearisation in plain floats", times["bound"],
+                    "no extrema or envelope arrays"))
     if progress:
         progress()
     return rows
@@ -389,7 +407,7 @@ def truss_rows(progress=None) -> list[Row]:
 
         times = interleaved_best({True: (lambda: run(True), 1), False: (lambda: run(False), 1)}, rounds=1)
         scale = float(np.max(np.abs(model.initial_displacement)))
-        agreement = extrema_error(results[False], results[True], scale)
+        agreement = _tracked_agreement(results[False], results[True], scale)
         rows.append(Row(case, f"stuck-modal 20 periods, {label}", times[True],
                         f"{len(results[True].events)} events; vs single steps {agreement:.1e} x0",
                         f"{times[False] / times[True]:.1f}x faster than previous", f"<= {target:g} s",
