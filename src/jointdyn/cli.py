@@ -97,9 +97,10 @@ class _RunProgress:
     DELAY = 2.0  # seconds before a bar appears
 
     def __init__(self, description):
-        import time
+        from time import perf_counter
 
-        self.description, self.start, self.bar, self.clock = description, time.perf_counter(), None, time.perf_counter
+        self.description, self.clock, self.bar = description, perf_counter, None
+        self.start = perf_counter()
 
     def __call__(self, done, total):
         if self.bar is None:
