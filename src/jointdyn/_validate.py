@@ -12,15 +12,31 @@ import numbers
 
 import numpy as np
 
+#: Largest magnitude of a model value (masses, stiffnesses, forces, lengths, times): products of two
+#: must stay finite in double precision, with room for the sums of an integration.
+MAGNITUDE_LIMIT = 1e100
+
 
 def real_scalar(name: str, value) -> float:
-    """Return `value` as a finite float, or raise naming `name`."""
+    """Return `value` as a finite float of magnitude at most :data:`MAGNITUDE_LIMIT`, or raise naming `name`."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"`{name}` must be a real number, got {type(value).__name__} {value!r}")
     value = float(value)
     if not math.isfinite(value):
         raise ValueError(f"`{name}` must be finite, got {value}")
+    if abs(value) > MAGNITUDE_LIMIT:
+        raise ValueError(f"`{name}` must be of magnitude below {MAGNITUDE_LIMIT:g} (products of model values must "
+                         f"stay finite), got {value:g}")
     return value
+
+
+def bounded_array(name: str, value, ndim: int | None = None) -> np.ndarray:
+    """:func:`finite_array` whose entries are at most :data:`MAGNITUDE_LIMIT` in magnitude."""
+    array = finite_array(name, value, ndim)
+    if array.size and float(np.max(np.abs(array))) > MAGNITUDE_LIMIT:
+        raise ValueError(f"`{name}` must hold values of magnitude below {MAGNITUDE_LIMIT:g} (products of model "
+                         f"values must stay finite), got {float(np.max(np.abs(array))):g}")
+    return array
 
 
 def positive(name: str, value) -> float:
@@ -49,7 +65,9 @@ def integer(name: str, value, minimum: int) -> int:
 
 
 def finite_array(name: str, value, ndim: int | None = None) -> np.ndarray:
-    """Return `value` as a float array with no NaN or inf, or raise naming `name`."""
+    """Return `value` as a float array with no NaN or inf, or raise naming `name` (complex values refused)."""
+    if np.iscomplexobj(value) or (isinstance(value, (list, tuple)) and any(isinstance(v, complex) for v in value)):
+        raise TypeError(f"`{name}` must hold real numbers, got complex values")
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError) as error:

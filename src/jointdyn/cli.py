@@ -1,20 +1,30 @@
 """The ``jointdyn`` command line: parse, call one library function, write its ``to_dict()``.
 
-Every failure caused by the input (bad model file, bad option) is one line
-on stderr and exit code 2; a numerical failure during the run is one line
-and exit code 1. Outputs are written only after the computation succeeded.
-Library modules are imported by the command that needs them.
+Exit codes and messages, one line on stderr each:
+
+- 2, ``jointdyn: error: ...``: the input (a bad model file, option, path);
+- 1, ``jointdyn: failed: ...``: a failure during the run (a numerical
+  failure, memory, an internal error);
+- 130, ``jointdyn: interrupted``: Ctrl-C.
+
+Output paths are checked before the computation; the outputs of a command
+(``--json``, ``--plot``) are written together after it succeeded
+(:func:`jointdyn.output.write_all`). Library warnings are printed once
+each, in one line. Library modules are imported by the command that needs
+them.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from jointdyn import _validate, io
+from jointdyn import _validate, io, output
 
 #: The optimiser's criteria (:data:`jointdyn.optimize.CRITERIA`, named here so that parsing needs no import).
 CRITERIA = ("average-damping", "range", "first-swing", "friction-damping-ratio", "average-damping-ratio",
@@ -66,6 +76,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _verify_points(text: str) -> int:
+    from jointdyn.optimize.design import VERIFY_MAX_POINTS
+
+    value = _positive_int(text)
+    if not 3 <= value <= VERIFY_MAX_POINTS:
+        raise argparse.ArgumentTypeError(f"must be 3 to {VERIFY_MAX_POINTS} (each point is a full time integration), "
+                                         f"got {value}")
+    return value
+
+
 def _dof_names(text: str, model) -> list[str]:
     """``"a,b"`` -> ``["a", "b"]``, DOF names of `model`."""
     names = [name.strip() for name in text.split(",") if name.strip()]
@@ -76,18 +96,38 @@ def _dof_names(text: str, model) -> list[str]:
     return names
 
 
-def _save_figure(fig, path):
-    from jointdyn.plot import figures
+def _check_outputs(args) -> None:
+    """Refuse unusable output paths before any computation."""
+    for option in ("json", "plot"):
+        path = getattr(args, option, None)
+        if path is not None:
+            output.check(path, f"--{option}")
 
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    figures.save(fig, path)
+
+def _write_outputs(args, payload: dict | None = None, figure=None) -> None:
+    """The command's JSON and figure, written together (nothing if either fails)."""
+    outputs = {}
+    if args.plot and figure is not None:
+        from jointdyn.plot import figures
+
+        outputs[args.plot] = figures.png_bytes(figure)
+    if getattr(args, "json", None) and payload is not None:
+        outputs[args.json] = output.json_bytes(payload)
+    output.write_all(outputs)
 
 
-def _with_progress(total, description, run):
+@contextlib.contextmanager
+def _progress_bar(description: str):
+    """A ``progress(done, total)`` callback drawing a bar on stderr (when it is a terminal)."""
     from tqdm import tqdm
 
-    with tqdm(total=total, desc=description, file=sys.stderr, disable=None, leave=False) as bar:
-        return run(bar.update)
+    with tqdm(desc=description, file=sys.stderr, disable=None, leave=False) as bar:
+        def update(done, total):
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        yield update
 
 
 def cmd_simulate(args) -> int:
@@ -106,6 +146,7 @@ def cmd_simulate(args) -> int:
         times = np.linspace(0.0, t_end, 2001)
     response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
     print(response.summary(model.name))
+    figure = None
     if args.plot:
         from jointdyn.plot.response import new_axes
 
@@ -114,9 +155,8 @@ def cmd_simulate(args) -> int:
             if extrema is not None:
                 response.plot(ax=ax, dof=dof)
         ax.set_title(model.name)
-        _save_figure(ax.figure, args.plot)
-    if args.json:
-        io.write_json(args.json, response.to_dict())
+        figure = ax.figure
+    _write_outputs(args, response.to_dict(), figure)
     return 0
 
 
@@ -128,12 +168,12 @@ def cmd_estimate(args) -> int:
                                  {"variant": args.modal_variant, "n_modes": args.n_modes}, "estimate", labels=_FLAGS)
     result = estimate.estimate(model, args.t_end, method=method)
     print(result.summary(model.name))
+    figure = None
     if args.plot:
         ax = result.plot()
         ax.set_title(model.name)
-        _save_figure(ax.figure, args.plot)
-    if args.json:
-        io.write_json(args.json, result.to_dict())
+        figure = ax.figure
+    _write_outputs(args, result.to_dict(), figure)
     return 0
 
 
@@ -147,19 +187,20 @@ def cmd_optimize(args) -> int:
     result = optimize.optimize(model, joints, args.criterion, mode=args.mode, amplitude_range=args.range)
     payload = result.to_dict()
     print(result.summary())
+    figure = None
     if args.verify or args.plot:
         if len(result.joints) != 1:
             raise ValueError("`--verify` sweeps one joint's slip force; name it with `--joint`")
-        verification = _with_progress(args.verify_points, "verification sweep", lambda step: optimize.verify(
-            result.model, result.joints[0], args.verify_points, args.t_end, args.criterion, mode=args.mode,
-            amplitude_range=args.range, progress=step))
+        with _progress_bar("verification sweep") as progress:
+            verification = optimize.verify(result.model, result.joints[0], args.verify_points, args.t_end,
+                                           args.criterion, mode=args.mode, amplitude_range=args.range,
+                                           progress=progress)
         payload["verification"] = verification.to_dict()
         print(f"{verification.integrator} sweep: best slip_force = {verification.best_measured:.6g} "
               f"(predicted {verification.best_predicted:.6g})")
         if args.plot:
-            _save_figure(verification.plot().figure, args.plot)
-    if args.json:
-        io.write_json(args.json, payload)
+            figure = verification.plot().figure
+    _write_outputs(args, payload, figure)
     return 0
 
 
@@ -169,10 +210,7 @@ def cmd_compare(args) -> int:
     model = io.load_model(args.model)
     comparison = compare(model, args.t_end)
     print(comparison.table())
-    if args.plot:
-        _save_figure(comparison.plot().figure, args.plot)
-    if args.json:
-        io.write_json(args.json, comparison.to_dict())
+    _write_outputs(args, comparison.to_dict(), comparison.plot().figure if args.plot else None)
     return 0
 
 
@@ -218,8 +256,6 @@ def _log_grid(option: str, values) -> np.ndarray:
 
 
 def cmd_sweep(args) -> int:
-    import warnings
-
     from jointdyn import sweep
 
     model = io.load_model(args.model)
@@ -231,21 +267,21 @@ def cmd_sweep(args) -> int:
     spec = sweep.SweepSpec(model=model, t_end=args.t_end, **grids, amplitude_factors=args.amplitudes,
                            joints=args.joints, modes=tuple(args.mode), variant=args.modal_variant, method=args.method)
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", UserWarning)
+        warnings.simplefilter("always")
         try:
-            table = sweep.run_sweep(spec, args.out, executor=args.scheduler, workers=args.workers,
-                                    progress=True, max_points=args.max_points)
+            with _progress_bar("sweep") as progress:
+                table = sweep.run_sweep(spec, args.out, executor=args.scheduler, workers=args.workers,
+                                        progress=progress, max_points=args.max_points)
         except ImportError as error:  # an optional dependency the options need
             raise ValueError(str(error)) from None
-    for warning in caught:
-        print(f"jointdyn: warning: {_one_line(warning.message)}", file=sys.stderr)
+    _print_warnings(caught)
     state = "complete" if table.complete else f"{len(table.rows)} of {table.n_points} points, run again to resume"
     print(f"{args.out}: {state}; {table.n_computed} computed, {table.n_resumed} resumed, "
           f"{table.n_errors} with empty cells (see `error`), {table.wall_time_s:.3g} s")
     if args.plot and table.rows:
         ax = table.plot()
         ax.set_title(model.name or "sweep", fontsize=10)
-        _save_figure(ax.figure, args.plot)
+        _write_outputs(args, figure=ax.figure)
     return 0
 
 
@@ -292,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--range", nargs=2, type=_non_negative, metavar=("A_LOW", "A_HIGH"),
                    help="amplitude range of criterion `range` (in the mode's coordinate; length for one DOF)")
     p.add_argument("--verify", action="store_true", help="check by exact integration over a slip-force sweep")
-    p.add_argument("--verify-points", type=int, default=25)
+    p.add_argument("--verify-points", type=_verify_points, default=25)
     p.add_argument("--t-end", type=_positive,
                    help="integration time per verification point (default: 120 periods of the lowest stuck mode)")
     outputs(p)
@@ -355,19 +391,48 @@ def main(argv=None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        return args.run(args)
+        _check_outputs(args)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            code = args.run(args)
+        _print_warnings(caught)
+        return code
     except _UsageError as error:
         print(str(error), file=sys.stderr)
         return 2
-    except (ValueError, TypeError, OSError) as error:
+    except KeyboardInterrupt:
+        print("jointdyn: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, TypeError, OSError) as error:  # the input: model, options, paths
         print(f"jointdyn: error: {_one_line(error)}", file=sys.stderr)
         return 2
-    except RuntimeError as error:  # a numerical failure, not bad input
+    except MemoryError:
+        print("jointdyn: failed: out of memory (a smaller model, fewer tracked DOFs, or a shorter --t-end)",
+              file=sys.stderr)
+        return 1
+    except (RuntimeError, ArithmeticError) as error:  # a numerical failure during the run
         print(f"jointdyn: failed: {_one_line(error)}", file=sys.stderr)
+        return 1
+    except Exception as error:  # anything else is a defect: still one line
+        print(f"jointdyn: failed: internal error ({type(error).__name__}): {_one_line(error)}", file=sys.stderr)
         return 1
 
 
-def _one_line(error: Exception) -> str:
+def _print_warnings(caught) -> None:
+    """Each distinct warning once, one line; numpy's floating-point warnings summed up in one line."""
+    seen = {}
+    for warning in caught:
+        text = _one_line(warning.message)
+        if issubclass(warning.category, RuntimeWarning) and "encountered" in text:
+            text = f"floating-point trouble in the run ({text}); results may not be finite"
+        seen[text] = seen.get(text, 0) + 1
+    for text, count in seen.items():
+        suffix = f" ({count} times)" if count > 1 else ""
+        print(f"jointdyn: warning: {text}{suffix}", file=sys.stderr)
+    caught.clear()
+
+
+def _one_line(error) -> str:
     return " ".join(str(error).split())
 
 

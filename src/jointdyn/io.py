@@ -62,14 +62,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from jointdyn import truss
+from jointdyn import output, truss
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
@@ -149,6 +147,8 @@ def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
     if not isinstance(value, str):
         raise ModelError(f"{where}: `{key}` must be a file name (.npy, .npz or .mtx), got {value!r}")
     path = (base / value).resolve()
+    if path.is_dir():
+        raise ModelError(f"{where}: `{key}` file {str(path)!r} is a directory")
     if not path.is_file():
         raise ModelError(f"{where}: `{key}` file {str(path)!r} does not exist")
     try:
@@ -170,10 +170,17 @@ def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
     except ModelError:
         raise
     except Exception as error:  # a corrupt file: report it as a model problem
-        raise ModelError(f"{where}: cannot read `{key}` file {path.name}: {error}") from None
-    matrix = np.asarray(matrix, dtype=float)
+        raise ModelError(f"{where}: cannot read `{key}` file {path.name}: {' '.join(str(error).split())}") from None
+    matrix = np.asarray(matrix)
+    if np.iscomplexobj(matrix):
+        raise ModelError(f"{where}: `{key}` file {path.name} holds complex numbers; a {key} matrix must be real")
+    if matrix.dtype.kind not in "biuf":
+        raise ModelError(f"{where}: `{key}` file {path.name} holds {matrix.dtype} values, not numbers")
+    matrix = matrix.astype(float)
     if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
-        raise ModelError(f"{where}: `{key}` must be a square matrix, got shape {matrix.shape}")
+        raise ModelError(f"{where}: `{key}` in {path.name} must be a square matrix, got shape {matrix.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ModelError(f"{where}: `{key}` in {path.name} must contain only finite numbers (it has NaN or inf)")
     return matrix
 
 
@@ -219,6 +226,8 @@ def _measured_joint(where: str, table: dict, name: str, base: Path):
     if not isinstance(loops, str):
         raise ModelError(f"{where}: missing field `loops` (the CSV file of measured loops)")
     path = (base / loops).resolve()
+    if path.is_dir():
+        raise ModelError(f"{where}: loops file {str(path)!r} is a directory")
     if not path.is_file():
         raise ModelError(f"{where}: loops file {str(path)!r} does not exist")
     try:
@@ -266,6 +275,8 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
     source : str
         Name used in error messages.
     """
+    if not isinstance(data, dict):
+        raise TypeError(f"`data` must be a parsed TOML document (a dict), got {type(data).__name__}")
     _unknown(source, data, _TOP_KEYS)
     name = data.get("name", "")
     if not isinstance(name, str):
@@ -460,34 +471,22 @@ def _signed(source: str, dof: str, value) -> float:
 def load_model(path) -> Model:
     """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
     path = Path(path)
+    if path.is_dir():
+        raise ModelError(f"{path}: is a directory, not a model file")
     if not path.is_file():
         raise ModelError(f"{path}: no such model file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError as error:
+        raise ModelError(f"{path}: not a UTF-8 text file ({error.reason} at byte {error.start})") from None
+    except tomllib.TOMLDecodeError as error:
         raise ModelError(f"{path}: not valid TOML: {error}") from None
     return parse_model(data, base=path.parent, source=str(path))
 
 
 def write_json(path, payload: dict) -> None:
-    """Write `payload` as JSON atomically (temporary file, then rename); NaN refused."""
-    path = Path(path)
-    text = json.dumps(payload, indent=2, allow_nan=False)
-    atomic_write(path, text.encode("utf-8"))
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write `data` to `path` through a temporary file and a rename: never half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+    """Write `payload` as JSON (:func:`jointdyn.output.write`: atomic, or through to a device); NaN refused."""
+    output.write(path, output.json_bytes(payload))
 
 
 def read_modes(path, model: Model) -> np.ndarray:

@@ -93,7 +93,7 @@ def _figure_4(out: Path, sections: list, step):
         step()
     base = examples.single_dof(eps, b0=b0)
     forces = eps * b0 / np.geomspace(1.3, 20.0, 31)[::-1]
-    verification = optimize.verify(base, "J1", forces, t_end, "average-damping", progress=step)
+    verification = optimize.verify(base, "J1", forces, t_end, "average-damping", progress=lambda done, total: step())
     figures.save(figures.figure_4(responses, verification), out / "figure_4.png")
     best_star_measured = eps * b0 / verification.best_measured
     ratio = optimize.optimize(base, "J1", "average-damping-ratio")

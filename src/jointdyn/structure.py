@@ -72,8 +72,19 @@ def _check_square(name: str, matrix: np.ndarray, n: int) -> None:
         raise ValueError(f"`{name}` must be symmetric")
 
 
-def _smallest_eigenvalue(matrix: np.ndarray) -> float:
-    return float(np.linalg.eigvalsh(matrix)[0])
+def _above(matrix: np.ndarray, floor: float) -> bool:
+    """Whether every eigenvalue of the symmetric `matrix` exceeds `floor`.
+
+    A Cholesky factorisation of ``matrix - floor I`` succeeds exactly then
+    (a third of the cost of the eigenvalues; a diagonal matrix is read off).
+    """
+    if not np.any(matrix - np.diag(np.diag(matrix))):
+        return bool(np.all(np.diag(matrix) > floor))
+    try:
+        np.linalg.cholesky(matrix - floor * np.eye(matrix.shape[0]))
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -108,18 +119,18 @@ class Structure:
     name: str = ""
 
     def __post_init__(self):
-        mass = np.atleast_2d(_validate.finite_array("mass", self.mass))
+        mass = np.atleast_2d(_validate.bounded_array("mass", self.mass))
         n = mass.shape[0]
         _check_square("mass", mass, n)
-        stiffness = np.atleast_2d(_validate.finite_array("stiffness", self.stiffness))
-        damping = np.atleast_2d(_validate.finite_array("damping", self.damping))
+        stiffness = np.atleast_2d(_validate.bounded_array("stiffness", self.stiffness))
+        damping = np.atleast_2d(_validate.bounded_array("damping", self.damping))
         _check_square("stiffness", stiffness, n)
         _check_square("damping", damping, n)
-        if _smallest_eigenvalue(mass) <= 1e-14 * np.max(np.abs(mass)):
+        if not _above(mass, 1e-14 * np.max(np.abs(mass))):
             raise ValueError("`mass` must be positive definite")
         for label, matrix in (("stiffness", stiffness), ("damping", damping)):
             scale = max(float(np.max(np.abs(matrix))), np.finfo(float).tiny)
-            if _smallest_eigenvalue(matrix) < -1e-10 * scale:
+            if not _above(matrix, -1e-10 * scale):
                 raise ValueError(f"`{label}` must be positive semi-definite")
         joints = tuple(self.joints)
         for joint in joints:
@@ -127,7 +138,7 @@ class Structure:
                 raise TypeError(f"`joints` must hold joint models, got {type(joint).__name__}")
         if len({joint.name for joint in joints}) != len(joints):
             raise ValueError("`joints` must have unique names")
-        connections = _validate.finite_array("connections", self.connections)
+        connections = _validate.bounded_array("connections", self.connections)
         if len(joints) == 0:
             connections = np.zeros((0, n))
         connections = connections.reshape(len(joints), -1) if connections.ndim == 1 else connections
@@ -297,7 +308,7 @@ class Model:
     def __post_init__(self):
         if not isinstance(self.structure, Structure):
             raise TypeError(f"`structure` must be a Structure, got {type(self.structure).__name__}")
-        x0 = _validate.finite_array("initial_displacement", self.initial_displacement).reshape(-1)
+        x0 = _validate.bounded_array("initial_displacement", self.initial_displacement).reshape(-1)
         if x0.shape != (self.structure.n_dof,):
             raise ValueError(
                 f"`initial_displacement` must have {self.structure.n_dof} entries, got {x0.shape[0]}"

@@ -84,6 +84,11 @@ _EVENT_TOLERANCE = 1e-9
 _MECHANISM_TOLERANCE = 1e-10
 
 
+#: Most bays of a truss: its dense matrices have ``12 n_bays`` DOF plus the fittings (2400 and more at 200
+#: bays, about 50 MB each) and its push and modes factorise them.
+MAX_BAYS = 200
+
+
 @dataclass(frozen=True)
 class MemberSelection:
     """Members chosen by kind, bay range and position within the bay.
@@ -228,6 +233,10 @@ class TrussSpec:
     def __post_init__(self):
         if not _is_int(self.n_bays) or self.n_bays < 1:
             raise ValueError(f"`n_bays` must be an integer >= 1, got {self.n_bays!r}")
+        if self.n_bays > MAX_BAYS:
+            raise ValueError(f"`n_bays` must be at most {MAX_BAYS} (MAX_BAYS), got {self.n_bays}: the truss is "
+                             f"assembled in dense matrices of 12 n_bays DOF squared and every method factorises "
+                             f"them; a larger structure wants a finite-element model reduced to its joints")
         object.__setattr__(self, "n_bays", int(self.n_bays))
         if not isinstance(self.crossed_face_diagonals, bool):
             raise TypeError(f"`crossed_face_diagonals` must be True or False, got {self.crossed_face_diagonals!r}")

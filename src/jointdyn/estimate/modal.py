@@ -59,17 +59,19 @@ Limitations, stated rather than hidden:
   *converged* basis; the stuck structure's own modes are not used.
 - Repeated frequencies make the shapes non-unique; the convergence test
   compares the clusters' subspaces, and the release-aligned basis makes the
-  excited shape unique. With ``n_modes`` below ``n_dof`` a cluster cut by
-  the truncation (mode ``n_modes`` repeated by mode ``n_modes + 1``) has no
-  such subspace and the ``"physical"`` iteration may then fail to settle.
-- ``"appendix"`` with all modes of a large structure: Rayleigh-Ritz
-  re-sorts crossing ``lambda_i + k_q,i``, the modes are compared by index
-  and the iteration may fail to settle (the built-in truss with 280 modes
-  does; with ``n_modes=10`` it converges in 2 passes).
+  excited shape unique. A truncation (``n_modes``) never cuts such a cluster:
+  the count is extended to the cluster's end
+  (:meth:`ModalLinearization.mode_count`), since a cut pair hands the
+  iteration a different member each pass.
+- ``"appendix"`` keeps the modes of ``K_o`` and their identity (its
+  ``K_(n)`` has exactly their eigenvectors), so it converges in two passes
+  with any number of modes; only the order of the returned modes follows
+  the shifted frequencies.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,8 +80,8 @@ from scipy import linalg
 from jointdyn import _validate
 from jointdyn.estimate import _single_dof
 from jointdyn.joints.base import b0_star
-from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, fix_signs,
-                            modal_structure, participation)
+from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, modal_structure,
+                            participation)
 from jointdyn.estimate.averaging import FREQUENCIES, linearize
 from jointdyn.results import DecayEstimate, LinearizedMode
 from jointdyn.structure import Structure
@@ -192,6 +194,14 @@ def joint_stiffness(structure: Structure, shapes: np.ndarray, initial_displaceme
     stuck = np.array([joint.stuck_stiffness for joint in structure.joints], dtype=float)
     combined = np.divide((weights * table).sum(axis=1), total, out=stuck.copy(), where=total > 0.0)
     return combined
+
+
+def _frequency_change(old_values, new_values) -> float:
+    """Largest relative change of a frequency, mode by mode (same order) (-)."""
+    old_omega = np.sqrt(np.maximum(old_values, 0.0))
+    new_omega = np.sqrt(np.maximum(new_values, 0.0))
+    scale = np.maximum(np.maximum(old_omega, new_omega), np.finfo(float).tiny)
+    return float(np.max(np.abs(new_omega - old_omega) / scale))
 
 
 def _change(old_values, old_shapes, new_values, new_shapes, mass, tolerance: float) -> float:
@@ -347,13 +357,39 @@ class ModalLinearization:
                                   frequency=self.frequency, n_modes=self.n_modes)
 
     def mode_count(self, structure: Structure) -> int:
-        """How many modes are kept for `structure` (-)."""
+        """How many modes are kept for `structure` (-).
+
+        `n_modes`, except that a truncation never cuts a cluster of (nearly)
+        repeated frequencies: if mode ``n_modes`` and mode ``n_modes + 1``
+        are closer than the cluster tolerance (relative), in the structure
+        without its joints or with them stuck (the ends between which the
+        iteration moves), the count is extended to the cluster's end, with a
+        UserWarning. Cutting a pair of repeated modes (the two bending
+        directions of a symmetric truss) leaves the iteration a different
+        member of the pair each pass, and it cannot converge.
+        """
         n = structure.n_dof
         if self.n_modes == "auto":
-            return n if n <= AUTO_ALL_MODES_LIMIT else AUTO_MODES
-        if self.n_modes is not None and self.n_modes > n:
+            count = n if n <= AUTO_ALL_MODES_LIMIT else AUTO_MODES
+        elif self.n_modes is not None and self.n_modes > n:
             raise ValueError(f"`n_modes` must be at most n_dof = {n}, got {self.n_modes}")
-        return n if self.n_modes is None else int(self.n_modes)
+        else:
+            count = n if self.n_modes is None else int(self.n_modes)
+        if count >= n:
+            return count
+        tolerance = self.cluster_tolerance if self.variant == "physical" else DEGENERACY_TOLERANCE
+        ends = [structure.stiffness] if self.variant == "appendix" else [structure.stiffness, structure.stuck_stiffness()]
+        extended = count
+        for stiffness in ends:
+            top = min(n, count + 16) - 1
+            values = linalg.eigvalsh(0.5 * (stiffness + stiffness.T), structure.mass, subset_by_index=[0, top])
+            for start, stop in clusters(values, tolerance):
+                if start < count < stop:
+                    extended = max(extended, stop if stop <= top else n)
+        if extended > count:
+            warnings.warn(f"`n_modes` = {count} would cut a cluster of (nearly) repeated frequencies (relative gap "
+                          f"below {tolerance:g}); keeping {extended} modes", UserWarning, stacklevel=3)
+        return extended
 
     def modal_result(self, model, modes, t_end: float, extrema, envelope_time, envelope,
                      wall_time_s: float) -> DecayEstimate:
@@ -402,30 +438,28 @@ class ModalLinearization:
         cluster_tolerance = self.cluster_tolerance if self.variant == "physical" else DEGENERACY_TOLERANCE
         eigenvalues, shapes = eigenmodes(k_o, mass, count)
         shapes = align_repeated(eigenvalues, shapes, mass, x0, cluster_tolerance)
+        base_eigenvalues = eigenvalues
         change = np.inf
         for iteration in range(1, self.max_iterations + 1):
             if self.variant == "appendix":
+                # K_(n) = K_o + U^-T K_q U^-1 = K_o + M U K_q U^T M has exactly the eigenvectors U of K_o
+                # (U^T K_(n) U = diag(lambda_o + k_q), NOTES.md §3): the modes keep their shapes and
+                # identity, only their eigenvalues move. An eigen-solve of K_(n) would only re-sort them
+                # and, where two shifted eigenvalues nearly coincide, mix their shapes at random.
                 phi = participation(structure, shapes)
                 y0 = shapes.T @ mass @ x0
                 k_q = np.sum(phi**2 * _modal_joint_stiffness(structure, phi, y0, units), axis=0)
-                mass_shapes = mass @ shapes  # U^-T = M U for U^T M U = I
-                stiffness = k_o + (mass_shapes * k_q) @ mass_shapes.T
+                new_eigenvalues, new_shapes = base_eigenvalues + k_q, shapes
+                change = _frequency_change(eigenvalues, new_eigenvalues)
             else:
                 k_joint = joint_stiffness(structure, shapes, x0, units)
-                stiffness = k_o + (b.T * k_joint) @ b
-            if self.variant == "appendix":
-                # Rayleigh-Ritz in the current modes: U^T K_(n) U = diag(lambda + k_q) exactly, so this is
-                # the full eigenproblem when all modes are kept, and with a truncated set it keeps the
-                # modes' identity instead of re-selecting the lowest ones of K_(n) (NOTES.md §3).
-                ritz_values, rotation = linalg.eigh(shapes.T @ stiffness @ shapes)
-                new_eigenvalues, new_shapes = ritz_values, fix_signs(shapes @ rotation)
-            else:
-                new_eigenvalues, new_shapes = eigenmodes(stiffness, mass, count)
-            new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0, cluster_tolerance)
-            change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass, cluster_tolerance)
+                new_eigenvalues, new_shapes = eigenmodes(k_o + (b.T * k_joint) @ b, mass, count)
+                new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0, cluster_tolerance)
+                change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass, cluster_tolerance)
             eigenvalues, shapes = new_eigenvalues, new_shapes
             if change <= self.tolerance:
-                return eigenvalues, shapes, iteration
+                order = np.argsort(eigenvalues, kind="stable")
+                return eigenvalues[order], shapes[:, order], iteration
         raise ModalIterationError(
             f"modal linearisation ({self.variant!r}) did not converge in {self.max_iterations} "
             f"iteration(s): last change {change:.3e} > tolerance {self.tolerance:.3e}",

@@ -1,7 +1,9 @@
 """Measured hysteresis loops as CSV files.
 
 Format: a header line ``amplitude,displacement,force`` (the three columns in
-any order, names case-insensitive), then one row per sample. Consecutive rows
+any order, names case-insensitive), then one row per sample. UTF-8 text,
+with or without a byte-order mark, line ends LF or CRLF (as spreadsheets
+save it). Consecutive rows
 with the same ``amplitude`` form one loop, sampled once around in the order
 measured and closed (the last row repeats the first). Blank lines and lines
 starting with ``#`` are ignored. Units are the user's (length, length, force),
@@ -116,12 +118,17 @@ def read_loops_csv(path) -> dict[float, tuple[np.ndarray, np.ndarray]]:
         points, not closed, amplitude not half its peak-to-peak displacement).
     """
     name = str(Path(path))
-    with open(path, newline="", encoding="utf-8") as stream:
-        rows = [
-            (number, row)
-            for number, row in enumerate(csv.reader(stream), start=1)
-            if row and any(cell.strip() for cell in row) and not row[0].lstrip().startswith("#")
-        ]
+    if Path(path).is_dir():
+        raise ValueError(f"{name}: is a directory, not a loops CSV file")
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as stream:  # -sig: a byte-order mark (Excel) is dropped
+            rows = [
+                (number, row)
+                for number, row in enumerate(csv.reader(stream), start=1)
+                if row and any(cell.strip() for cell in row) and not row[0].lstrip().startswith("#")
+            ]
+    except UnicodeDecodeError as error:
+        raise ValueError(f"{name}: not a UTF-8 text file ({error.reason} at byte {error.start})") from None
     if not rows:
         raise ValueError(f"{name}: the file is empty; expected a header {','.join(COLUMNS)}")
     header_line, header = rows[0]

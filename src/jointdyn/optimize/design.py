@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from jointdyn import _validate
+from jointdyn._progress import Steps
 from jointdyn.estimate import AmplitudeAveraging, _single_dof
 from jointdyn.estimate.modal import ModalLinearization
 from jointdyn.joints.base import Joint
@@ -348,6 +349,9 @@ VERIFY_PERIODS = 120
 #: Default span of the slip forces of :func:`verify` given a number of points: factors on the joint's slip force.
 VERIFY_SPAN = (0.25, 4.0)
 
+#: Most points :func:`verify` takes (each one is a full time integration).
+VERIFY_MAX_POINTS = 1000
+
 
 def verify(model: Model, joint: str, slip_forces=25, t_end: float | None = None, criterion: str = "average-damping",
            mode: int = 1, amplitude_range=None, method=None, integrator="exact", progress=None) -> Verification:
@@ -384,7 +388,7 @@ def verify(model: Model, joint: str, slip_forces=25, t_end: float | None = None,
         Time integration (:data:`jointdyn.simulate.METHODS`), ``"exact"``
         by default.
     progress : callable or None
-        Called with no argument after each point (e.g. a tqdm ``update``).
+        ``progress(done, total)`` after each point (:mod:`jointdyn._progress`).
 
     Returns
     -------
@@ -406,12 +410,17 @@ def verify(model: Model, joint: str, slip_forces=25, t_end: float | None = None,
     t_end = default_t_end(structure, VERIFY_PERIODS) if t_end is None else _validate.positive("t_end", t_end)
     solver = _validate.method("integrator", integrator, INTEGRATORS, "time integration")
     if isinstance(slip_forces, (int, np.integer)) and not isinstance(slip_forces, bool):
-        if slip_forces < 3:
-            raise ValueError(f"`slip_forces` must be at least 3 points, got {slip_forces}")
+        if not 3 <= slip_forces <= VERIFY_MAX_POINTS:
+            raise ValueError(f"`slip_forces` must be 3 to {VERIFY_MAX_POINTS} points (each is a full time "
+                             f"integration), got {slip_forces}")
         slip_forces = structure.joints[index].slip_force * np.geomspace(*VERIFY_SPAN, int(slip_forces))
     forces = _validate.finite_array("slip_forces", slip_forces, ndim=1)
     if len(forces) < 3 or np.any(forces <= 0) or np.any(np.diff(forces) <= 0):
         raise ValueError("`slip_forces` must hold at least 3 positive, increasing values")
+    if len(forces) > VERIFY_MAX_POINTS:
+        raise ValueError(f"`slip_forces` must hold at most {VERIFY_MAX_POINTS} points (each is a full time "
+                         f"integration), got {len(forces)}")
+    step = Steps(len(forces), progress)
     predicted, measured, b0, spans = [], [], [], []
     for force in forces:
         trial = replace(model, structure=with_slip_forces(structure, [index], [force]))
@@ -429,8 +438,7 @@ def verify(model: Model, joint: str, slip_forces=25, t_end: float | None = None,
                      if criterion not in ("first-swing", "first-swing-damping-ratio")
                      else (abs(release), abs(release - float(extrema.values[0])) / 2.0))
         b0.append(modes[mode - 1].b0_star[structure.joints[index].name])
-        if progress is not None:
-            progress()
+        step()
     predicted, measured = np.array(predicted), np.array(measured)
     log_f = np.log(forces)
     return Verification(

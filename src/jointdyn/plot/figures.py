@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter, ScalarFormatter
@@ -122,6 +124,13 @@ def plot_comparison(comparison, ax=None, row: int = 0):
 def save(fig: Figure, path) -> None:
     """Save `fig` as PNG at 130 dpi."""
     fig.savefig(path, dpi=130)
+
+
+def png_bytes(fig: Figure) -> bytes:
+    """`fig` as PNG at 130 dpi, in memory (so that it can be written with the command's other outputs)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=130)
+    return buffer.getvalue()
 
 
 def figure_modal(title: str, time, exact_modal, estimates: dict) -> Figure:

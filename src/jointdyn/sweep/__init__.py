@@ -50,17 +50,17 @@ does not decay from amplitude 5 to 1 within its extrema; integrate longer
 
 from __future__ import annotations
 
-import sys
 import time
 import warnings
 from io import StringIO
 from pathlib import Path
 
-import numpy as np
 
-from jointdyn import io
+from jointdyn.output import write as write_output
+from jointdyn import _validate
+from jointdyn._progress import Steps
 from jointdyn.results.sweep import SweepTable
-from jointdyn.sweep.executors import check_executor, results
+from jointdyn.sweep.executors import check_executor, connect, results
 from jointdyn.sweep.point import evaluate_point
 from jointdyn.sweep.spec import WALL_TIME_COLUMNS, SweepSpec
 from jointdyn.sweep.store import prepare_output, write_parquet, write_rows
@@ -68,7 +68,7 @@ from jointdyn.sweep.store import prepare_output, write_parquet, write_rows
 __all__ = ["SweepSpec", "SweepTable", "run_sweep", "evaluate_point", "WALL_TIME_COLUMNS"]
 
 
-def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None, progress: bool = True,
+def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None, progress=None,
               max_points: int | None = None) -> SweepTable:
     """Evaluate every point of `spec`, appending rows to `output` as they finish; resume an interrupted run.
 
@@ -84,13 +84,16 @@ def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None
         Where points run. None: a process pool on this machine (`workers`
         processes); ``"serial"``: one after the other in this process; a
         scheduler address (``"tcp://HOST:PORT"``): a Dask cluster, through a
-        client opened and closed here; an Executor or a Dask Client: used as
-        given (not shut down). Workers must have this package installed.
+        client opened (before any output is written, with a timeout of
+        :data:`~jointdyn.sweep.executors.SCHEDULER_TIMEOUT_S` s) and closed
+        here; an Executor or a Dask Client: used as given (not shut down).
+        Workers must have this package installed.
     workers : int or None
         Processes of the default pool, >= 1; None: ``os.cpu_count()``. 1
         runs in this process.
-    progress : bool
-        Show a progress bar (tqdm, on stderr, when it is a terminal).
+    progress : callable or None
+        ``progress(done, total)`` after each point (resumed points count as
+        done); see :mod:`jointdyn._progress`.
     max_points : int or None
         Compute at most this many of the missing points (the lowest point
         numbers first) and return; the next call resumes.
@@ -129,14 +132,11 @@ def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None
     sweep after cancelling the points not started; the rows already written
     stay for the resume.
     """
-    from tqdm import tqdm
-
     start = time.perf_counter()
     if not isinstance(spec, SweepSpec):
         raise TypeError(f"`spec` must be a SweepSpec, got {type(spec).__name__}")
-    if max_points is not None and (isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer))
-                                   or max_points < 1):
-        raise ValueError(f"`max_points` must be None or an integer >= 1, got {max_points!r}")
+    if max_points is not None:
+        _validate.integer("max_points", max_points, 1)
     check_executor(executor, workers)
     output = Path(output)
     parquet = output.suffix.lower() == ".parquet"
@@ -144,41 +144,42 @@ def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None
         try:
             import pyarrow.parquet  # noqa: F401
         except ImportError:
-            raise ImportError(f"writing {output.name} needs pyarrow (pip install 'jointdyn[parquet]'); or use a .csv `output`") from None
+            raise ImportError(f"writing {output.name} needs pyarrow (pip install 'jointdyn[parquet]'); or use a .csv "
+                              "`output`") from None
     elif output.suffix.lower() != ".csv":
         raise ValueError(f"`output` must end in .csv or .parquet, got {output.name!r}")
     log = output.with_name(output.name + ".rows.csv") if parquet else output
     sidecar = output.with_name(output.name + ".sweep.json")
     columns = spec.columns
-    finished = prepare_output(spec, log, sidecar)
-    n_resumed = len(finished)
-    pending = [point for point in range(spec.n_points) if point not in finished]
-    if max_points is not None:
-        pending = pending[:max_points]
-    n_computed = 0
-    if pending:
-        new_file = not log.exists() or log.stat().st_size == 0
-        with open(log, "a", newline="", encoding="utf-8") as stream, \
-                tqdm(total=spec.n_points, initial=n_resumed, desc="sweep", unit="point", file=sys.stderr,
-                     disable=None if progress else True, leave=False) as bar:
-            if new_file:
-                write_rows(stream, columns, [], header=True)
-                stream.flush()
-            rows = results(executor, workers, spec, pending)
-            n_errors = 0
-            try:
-                for row in rows:
-                    values = tuple(row[name] for name in columns)
-                    write_rows(stream, columns, [values])
+    client = connect(executor) if isinstance(executor, str) and executor != "serial" else None
+    try:
+        finished = prepare_output(spec, log, sidecar)
+        n_resumed = len(finished)
+        pending = [point for point in range(spec.n_points) if point not in finished]
+        if max_points is not None:
+            pending = pending[:max_points]
+        n_computed = 0
+        step = Steps(spec.n_points, progress, done=n_resumed)
+        if pending:
+            new_file = not log.exists() or log.stat().st_size == 0
+            with open(log, "a", newline="", encoding="utf-8") as stream:
+                if new_file:
+                    write_rows(stream, columns, [], header=True)
                     stream.flush()
-                    finished[values[0]] = values
-                    n_computed += 1
-                    n_errors += bool(row["error"])
-                    bar.update(1)
-                    if n_errors:
-                        bar.set_postfix(errors=n_errors, refresh=False)
-            finally:
-                rows.close()
+                rows = results(executor if client is None else client, workers, spec, pending)
+                try:
+                    for row in rows:
+                        values = tuple(row[name] for name in columns)
+                        write_rows(stream, columns, [values])
+                        stream.flush()
+                        finished[values[0]] = values
+                        n_computed += 1
+                        step()
+                finally:
+                    rows.close()
+    finally:
+        if client is not None:
+            client.close()
     table = SweepTable(
         columns=columns,
         rows=tuple(finished[point] for point in sorted(finished)),
@@ -196,7 +197,7 @@ def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None
     if table.complete:
         text = StringIO()
         write_rows(text, columns, table.rows, header=True)
-        io.atomic_write(log, text.getvalue().encode("utf-8"))
+        write_output(log, text.getvalue().encode("utf-8"))
         if parquet:
             write_parquet(output, table)
     if table.n_errors:

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from jointdyn import io
+from jointdyn import io, output
 
 if TYPE_CHECKING:
     from jointdyn.results.sweep import SweepTable
@@ -53,7 +54,12 @@ def _parse(name: str, text: str, where: str):
 
 
 def _read_log(path: Path, columns: tuple, n_points: int) -> dict:
-    """Finished rows of a row log, by point; a last line cut short by an interruption is removed."""
+    """Finished rows of a row log, by point.
+
+    A last line cut short by an interruption is removed; a row with a
+    non-finite number (``nan``, ``inf``: written by hand or by another
+    program) is not taken, so its point is computed again.
+    """
     if not path.exists():
         return {}
     with open(path, "rb+") as stream:
@@ -75,6 +81,8 @@ def _read_log(path: Path, columns: tuple, n_points: int) -> dict:
             values = tuple(_parse(name, text, where) for name, text in zip(columns, record))
             if values[0] is None or not 0 <= values[0] < n_points:
                 raise ValueError(f"{where}: point {values[0]!r} is not in this sweep's grid [0, {n_points})")
+            if any(isinstance(value, float) and not math.isfinite(value) for value in values):
+                continue  # not a row this package writes (it writes empty cells, never NaN): recompute the point
             rows.setdefault(values[0], values)
     return rows
 
@@ -122,6 +130,6 @@ def write_parquet(path: Path, table: SweepTable) -> None:
         arrays[name] = pyarrow.array(values, type=kind)
     sink = pyarrow.BufferOutputStream()
     pyarrow.parquet.write_table(pyarrow.table(arrays), sink)
-    io.atomic_write(path, sink.getvalue().to_pybytes())
+    output.write(path, sink.getvalue().to_pybytes())
 
 
