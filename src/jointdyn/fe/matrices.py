@@ -156,8 +156,11 @@ def check_positive_definite(name: str, matrix: sparse.csr_matrix) -> None:
     if np.all(diagonal > off):
         return
     pivots = symmetric_pivots(matrix)
-    if pivots is None or np.any(pivots <= DEFINITE_TOLERANCE * scale):
-        count = "some" if pivots is None else str(int(np.sum(pivots <= DEFINITE_TOLERANCE * scale)))
+    if pivots is None:
+        raise MatrixError(f"`{name}` must be positive definite: it is singular or indefinite (its symmetric "
+                          f"factorisation meets a zero pivot; massless DOFs do this)")
+    if np.any(pivots <= DEFINITE_TOLERANCE * scale):
+        count = int(np.sum(pivots <= DEFINITE_TOLERANCE * scale))
         raise MatrixError(f"`{name}` must be positive definite: its L D L^T factorisation has {count} pivot(s) "
                           f"that are not positive, so it has as many eigenvalues <= 0")
 
