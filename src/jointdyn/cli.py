@@ -76,6 +76,8 @@ def cmd_simulate(args) -> int:
         raise ValueError("`--n-modes` applies to `--method stuck-modal` only")
     if args.n_modes is not None and args.n_modes < 1:
         raise ValueError(f"`--n-modes` must be at least 1, got {args.n_modes}")
+    if args.sample_dt and not args.history:
+        raise ValueError("`--sample-dt` applies to `--history` only")
     method = args.method
     if args.method == "rk4" and args.dt:
         method = RK4(dt=args.dt)
@@ -90,7 +92,10 @@ def cmd_simulate(args) -> int:
         unknown = [name for name in tracked if name not in names]
         if unknown or not tracked:
             raise ValueError(f"`--dofs` must list DOF names of the model (e.g. {names[0]!r}), got {args.dofs!r}")
-    response = simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
+    if args.history:
+        response = _simulate_with_history(args, model, t_end, method, modes, tracked)
+    else:
+        response = simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
     kept = [(name, e) for name, e in zip(names, response.extrema) if e is not None]
     payload = {
         "method": response.method,
@@ -328,6 +333,67 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _simulate_with_history(args, model, t_end, method, modes, tracked):
+    """``simulate --history FILE --sample-dt DT``: integrate, write the sampled history, return the response."""
+    from jointdyn import history
+
+    if Path(args.history).suffix not in history.FORMATS:
+        raise ValueError(f"`--history` must end in {', '.join(history.FORMATS)}, got {args.history!r}")
+    sample_dt = args.sample_dt or t_end / 1000
+    response, sampled = history.sample_history(model, t_end, sample_dt, method=method, modes=modes,
+                                               extrema_dofs=tracked)
+    dofs = None if isinstance(tracked, str) else tracked
+    try:
+        sampled.write(args.history, dofs=dofs)
+    except ImportError as error:  # pyarrow for .parquet
+        raise ValueError(str(error)) from None
+    print(f"history: {sampled.n_times} samples every {sample_dt:.6g} written to {args.history}")
+    return response
+
+
+def cmd_reduce(args) -> int:
+    """``jointdyn reduce MODEL --modes N --out reduced.npz``: Craig-Bampton reduction written for reuse."""
+    from jointdyn import fe
+
+    if (args.modes is None) == (args.cutoff_omega is None):
+        raise ValueError("give exactly one of `--modes N` and `--cutoff-omega W`")
+    if args.modes is not None and args.modes < 0:
+        raise ValueError(f"`--modes` must be at least 0, got {args.modes}")
+    if args.check_modes is not None and args.check_modes < 0:
+        raise ValueError(f"`--check-modes` must be at least 0, got {args.check_modes}")
+    if Path(args.out).suffix != ".npz":
+        raise ValueError(f"`--out` must be a .npz file, got {args.out!r}")
+    spec = io.read_fe_model(args.model)
+    reduction = spec.reduce(n_modes=args.modes, cutoff_omega=args.cutoff_omega, n_check=args.check_modes)
+    fe.write_npz(args.out, reduction.matrices, info=reduction.info())
+    print(f"{spec.name or 'model'}: {reduction.summary()}; written to {args.out}")
+    if args.json:
+        payload = {"n_full": reduction.n_full, "n_reduced": reduction.structure.n_dof,
+                   "boundary": list(reduction.matrices.dof_map.names()[:reduction.n_boundary]),
+                   "fixed_interface_omega": reduction.fixed_interface_omega.tolist(),
+                   "wall_time_s": reduction.wall_time_s, "timings": reduction.timings,
+                   "check": None if reduction.check is None else reduction.check.as_dict()}
+        io.write_json(args.json, payload)
+    return 0
+
+
+def _add_reduce_parser(sub) -> None:
+    p = sub.add_parser("reduce", help="Craig-Bampton reduction of an FE model, keeping its joint DOFs",
+                       description="Reduce the [matrices] of MODEL to the DOFs its joints connect (and those of "
+                                   "[initial] and [reduction] keep) plus the lowest fixed-interface modes; report "
+                                   "the reduced stuck modes against the full model's; write the reduced matrices "
+                                   "and DOF map. A model file loads them back with [matrices] file = OUT.")
+    p.add_argument("model", help="model file (TOML) with FE [matrices] and a DOF map")
+    p.add_argument("--modes", type=int, metavar="N", help="fixed-interface modes kept")
+    p.add_argument("--cutoff-omega", type=_positive, metavar="W",
+                   help="instead of --modes: keep every fixed-interface mode up to W (rad/s)")
+    p.add_argument("--check-modes", type=int, metavar="K",
+                   help="stuck modes compared with the full model's (default: min(10, N); 0: no check)")
+    p.add_argument("--out", required=True, metavar="FILE.npz", help="the reduced model")
+    p.add_argument("--json", metavar="FILE", help="write the reduction report as JSON")
+    p.set_defaults(run=cmd_reduce)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="jointdyn", description="Transient response of friction-joint-dominated structures.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -348,6 +414,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
     p.add_argument("--dofs", metavar="NAMES", help="comma-separated DOF names whose extrema are located and plotted "
                    "(default: all; on a large model the extrema search of every DOF costs more than the integration)")
+    p.add_argument("--history", metavar="FILE", help="write the sampled displacements, velocities, slider positions "
+                   "and joint forces (.csv, .npz, or .parquet with pyarrow; only the --dofs DOFs if given)")
+    p.add_argument("--sample-dt", type=_positive, metavar="DT", help="sampling step of --history (default: t_end/1000)")
     outputs(p)
     p.set_defaults(run=cmd_simulate)
 
@@ -407,6 +476,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, metavar="N", help="local processes (default: all cores; 1: in this process)")
     p.add_argument("--max-points", type=int, metavar="K", help="compute at most K missing points, then stop")
     p.set_defaults(run=cmd_sweep)
+
+    _add_reduce_parser(sub)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and a report")
     p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")
