@@ -44,6 +44,18 @@ def bar_omega(k, length=1.0, axial_rigidity=1.0, mass_per_length=1.0):
     return (2 * k - 1) * np.pi / (2 * length) * np.sqrt(axial_rigidity / mass_per_length)
 
 
+def chain_omega(theta, n_elements, length=1.0, axial_rigidity=1.0, mass_per_length=1.0):
+    """Exact angular frequencies of the discrete bar (linear elements, consistent mass) at phase `theta`.
+
+    ``K = (EA/h) tridiag(-1, 2, -1)`` and ``M = (m h / 6) tridiag(1, 4, 1)`` share the eigenvectors
+    ``sin(j theta)``, so ``omega^2 = 6 EA / (m h^2) (1 - cos theta) / (2 + cos theta)``; fixed-free:
+    ``theta = (2k - 1) pi / (2 N)``, fixed-fixed: ``theta = k pi / N``.
+    """
+    h = length / n_elements
+    theta = np.asarray(theta, dtype=float)
+    return np.sqrt(6 * axial_rigidity / (mass_per_length * h ** 2) * (1 - np.cos(theta)) / (2 + np.cos(theta)))
+
+
 def cantilever(n_elements, length=1.0, bending_rigidity=1.0, mass_per_length=1.0):
     """Euler-Bernoulli cantilever in the x-z plane, Hermite elements: DOFs z and ry of nodes 2 .. n + 1.
 
