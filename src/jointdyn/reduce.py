@@ -36,7 +36,7 @@ from jointdyn.joints.base import Joint
 from jointdyn.structure import Structure
 
 #: Interior eigenproblems up to this size are solved dense (all modes available).
-DENSE_LIMIT = 1500
+DENSE_LIMIT = 400
 #: A pivot of ``K_ii`` below this times its diagonal entry means the interior is not held.
 MECHANISM_TOLERANCE = 1e-10
 
