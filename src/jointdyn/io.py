@@ -30,6 +30,35 @@ names); joints then connect DOF names (``between``) or give a connection
 vector ``connection = [...]`` (``b @ x`` is the stretch). Paths are relative
 to the model file.
 
+Finite-element matrices come with a DOF map (node id and direction of each
+row, :mod:`jointdyn.fe`), so that joints and the initial state name nodes::
+
+    [matrices]
+    calculix = "lap_free"            # ccx's lap_free.sti, .mas, .dof; or
+    # file = "rom.mat"               #   MATLAB, with variables = { mass = "M", stiffness = "K",
+    #                                #   damping = "C", dof_map = "dofs" } (defaults M, K), or
+    # file = "model.op4"             #   Nastran OP4 (pyNastran), variables naming its matrices and
+    #                                #   dof_map = "dofs.csv", or
+    # file = "reduced.npz"           #   a jointdyn archive (jointdyn reduce writes one), or
+    # mass = "M.mtx"                 #   .mtx/.npy/.npz files with dof_map = "dofs.csv"
+    # stiffness = "K.mtx"            #   (lines "node, direction")
+    stiffness_proportional_damping = 2e-6   # optional: C += alpha M + beta K (alpha: mass_proportional_damping)
+    [[joint]]
+    name = "bolt1"
+    between = ["node 1170 x", "node 2020 x"]  # or a DOF name "n1170.x", or "ground"
+    stiffness = 5e4
+    slip_force = 12.0
+    [initial]
+    load = { "node 2221 z" = 20.0 }  # released from the stuck static response; or displacement = {...}
+    [reduction]                      # optional: Craig-Bampton (jointdyn.reduce)
+    modes = 12                       # or cutoff_omega (rad/s)
+    keep = ["node 2221 z"]           # further boundary DOFs (joint and [initial] DOFs always are)
+
+Directions are ``x, y, z, rx, ry, rz``; the DOF names of the structure are
+``n<node>.<direction>`` and ``q1, q2, ...`` for the fixed-interface modal
+coordinates of a reduced model. Without ``[reduction]`` a model of more than
+``DENSE_MODEL_LIMIT`` DOFs is refused (it would be made dense).
+
 Instead of all that, a ``[truss]`` table builds the parametric truss beam of
 :mod:`jointdyn.truss`; its keys are the fields of
 :class:`~jointdyn.truss.TrussSpec` (units and meaning there), every one
