@@ -160,7 +160,7 @@ def test_refusals():
         craig_bampton(model, keep=[3], n_modes=1)
 
 
-def test_a_1e5_dof_plane_model_reduces_in_seconds(record_property):
+def test_a_1e5_dof_plane_model_reduces(record_property):
     """110,000 DOFs (a 2500 x 21 plane-stress strip), four joints to ground: reduce, check, time (reported)."""
     nx, ny = 2500, 21
     start = time.perf_counter()
