@@ -151,6 +151,9 @@ def test_refusals():
         craig_bampton(beam, joints, b[:, :10], n_modes=2)
     with pytest.raises(ValueError, match="`cutoff_omega` must be positive"):
         craig_bampton(beam, joints, b, cutoff_omega=-1.0)
+    bar = fe_models.bar(500)
+    with pytest.raises(ReductionError, match="lies above 497 of the 499 interior modes"):
+        craig_bampton(bar, keep=[499], cutoff_omega=1e9, n_check=0)
     # a free body that the boundary does not hold: a second bar, unconstrained and unconnected
     bar = fe_models.bar(4)
     free = sparse.block_diag([bar.stiffness, sparse.csr_matrix([[1.0, -1.0], [-1.0, 1.0]])]).tocsr()

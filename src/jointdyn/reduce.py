@@ -37,6 +37,8 @@ from jointdyn.structure import Structure
 
 #: Interior eigenproblems up to this size are solved dense (all modes available).
 DENSE_LIMIT = 400
+#: Most fixed-interface modes a frequency cut-off may select (sparse eigen-solves grow with the count).
+MAX_CUTOFF_MODES = 1000
 #: A pivot of ``K_ii`` below this times its diagonal entry means the interior is not held.
 MECHANISM_TOLERANCE = 1e-10
 
@@ -245,9 +247,13 @@ def _fixed_interface_modes(stiffness, mass, factor: _InteriorFactor, n_modes, cu
         k = min(20, n - 2)
         while True:
             values, vectors = lowest(k)
-            if values[-1] > cutoff_omega ** 2 or k >= n - 2:
+            if values[-1] > cutoff_omega ** 2:
                 break
-            k = min(2 * k, n - 2)
+            if k >= min(n - 2, MAX_CUTOFF_MODES):
+                raise ReductionError(f"`cutoff_omega` = {cutoff_omega:g} rad/s lies above {k} of the {n} interior "
+                                     f"modes (at most {MAX_CUTOFF_MODES} are selected by a cut-off); lower it or "
+                                     f"give `n_modes`")
+            k = min(2 * k, n - 2, MAX_CUTOFF_MODES)
         keep = values <= cutoff_omega ** 2
         values, vectors = values[keep], vectors[:, keep]
     return values, vectors
