@@ -134,3 +134,60 @@ def plane_strip(nx, ny, size=1.0, young=1.0, poisson=0.3, density=1.0, thickness
 def strip_node(i, j, ny):
     """Node id of grid point (i, j) of :func:`plane_strip`."""
     return 1 + i * (ny + 1) + j
+
+
+def solid_block(nx, ny, nz, size=1.0, young=1.0, poisson=0.3, density=1.0):
+    """Cantilever block of cubic trilinear (8-node) solid elements, clamped at x = 0; DOFs x, y, z.
+
+    Node ``1 + (i * (ny + 1) + j) * (nz + 1) + k`` sits at ``(i, j, k) * size``; ``3 nx (ny + 1) (nz + 1)`` DOFs.
+    """
+    lam = young * poisson / ((1 + poisson) * (1 - 2 * poisson))
+    mu = young / (2 * (1 + poisson))
+    elastic = np.zeros((6, 6))
+    elastic[:3, :3] = lam
+    elastic[np.arange(3), np.arange(3)] += 2 * mu
+    elastic[3:, 3:] = mu * np.eye(3)
+    corners = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                        [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], dtype=float)
+    gauss = np.array([-1.0, 1.0]) / np.sqrt(3.0)
+    jacobian = size / 2.0
+    k = np.zeros((24, 24))
+    m = np.zeros((24, 24))
+    for a in gauss:
+        for b in gauss:
+            for c in gauss:
+                point = np.array([a, b, c])
+                factors = 1 + corners * point
+                shape = 0.125 * factors.prod(axis=1)
+                derivative = np.stack([0.125 * corners[:, d] * np.prod(np.delete(factors, d, axis=1), axis=1)
+                                       for d in range(3)]) / jacobian
+                strain = np.zeros((6, 24))
+                for d in range(3):
+                    strain[d, d::3] = derivative[d]
+                for row, (p, q) in zip((3, 4, 5), ((0, 1), (1, 2), (0, 2))):
+                    strain[row, p::3] = derivative[q]
+                    strain[row, q::3] = derivative[p]
+                interpolation = np.zeros((3, 24))
+                for d in range(3):
+                    interpolation[d, d::3] = shape
+                k += strain.T @ elastic @ strain * jacobian ** 3
+                m += density * interpolation.T @ interpolation * jacobian ** 3
+
+    def node(i, j, kk):
+        return (i * (ny + 1) + j) * (nz + 1) + kk
+
+    i, j, kk = (axis.ravel() for axis in np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"))
+    offsets = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+    nodes = np.stack([node(i + di, j + dj, kk + dk) for di, dj, dk in offsets], axis=1)
+    first = (ny + 1) * (nz + 1)  # nodes of the clamped face x = 0
+    dofs = (3 * (nodes[:, :, None] - first) + np.arange(3)).reshape(nodes.shape[0], 24)
+    dofs[np.repeat(nodes < first, 3, axis=1)] = -1
+    n = 3 * ((nx + 1) * (ny + 1) * (nz + 1) - first)
+    K, M = _assemble(dofs, k, m, n)
+    ids = np.repeat(np.arange(first, (nx + 1) * (ny + 1) * (nz + 1)) + 1, 3)
+    return FEMatrices(M, K, None, DofMap(ids, np.tile([1, 2, 3], n // 3)), f"solid block {nx} x {ny} x {nz}")
+
+
+def block_node(i, j, k, ny, nz):
+    """Node id of grid point (i, j, k) of :func:`solid_block`."""
+    return 1 + (i * (ny + 1) + j) * (nz + 1) + k

@@ -259,14 +259,50 @@ def _fixed_interface_modes(stiffness, mass, factor: _InteriorFactor, n_modes, cu
     return values, vectors
 
 
-def _lowest_modes(stiffness, mass, k: int):
-    """Lowest `k` eigenpairs of a sparse or dense pencil (stiffness possibly singular)."""
+def _partitioned_inverse(factor: _InteriorFactor, psi, schur_stuck, boundary, interior):
+    """``x = K_s^-1 f`` by block elimination on the boundary/interior split, or None if ``S_s`` is singular.
+
+    The joints act on boundary DOFs only, so the stuck stiffness differs from ``K`` in the ``bb`` block alone
+    and ``K_s^-1`` needs only the factor of ``K_ii`` and the small stuck Schur complement
+    ``S_s = K_bb + sum_j k_j b_j b_j^T + K_bi Psi``::
+
+        y_i = K_ii^-1 f_i,   x_b = S_s^-1 (f_b + Psi^T f_i),   x_i = y_i + Psi x_b
+    """
+    try:
+        cholesky = scipy.linalg.cho_factor(schur_stuck)
+    except np.linalg.LinAlgError:
+        return None
+    if np.any(np.diag(cholesky[0]) ** 2 <= MECHANISM_TOLERANCE * np.diag(schur_stuck)):
+        return None
+
+    def solve(f):
+        f = np.asarray(f, dtype=float).ravel()
+        y = factor.solve(f[interior])
+        x_b = scipy.linalg.cho_solve(cholesky, f[boundary] + psi.T @ f[interior])
+        x = np.empty_like(f)
+        x[boundary] = x_b
+        x[interior] = y + psi @ x_b
+        return x
+
+    return solve
+
+
+def _lowest_modes(stiffness, mass, k: int, solve=None):
+    """Lowest `k` eigenpairs of a sparse or dense pencil (stiffness possibly singular).
+
+    `solve`, if given, applies ``stiffness^-1`` (shift-invert at 0 without a new factorisation).
+    """
     n = stiffness.shape[0]
     k = min(k, n)
     if n <= DENSE_LIMIT or k >= n - 1:
         dense_k = stiffness.toarray() if sparse.issparse(stiffness) else stiffness
         dense_m = mass.toarray() if sparse.issparse(mass) else mass
         return scipy.linalg.eigh(dense_k, dense_m, subset_by_index=[0, k - 1])
+    if solve is not None:
+        operator = sparse_linalg.LinearOperator((n, n), matvec=solve, dtype=float)
+        values, vectors = sparse_linalg.eigsh(stiffness, k=k, M=mass, sigma=0.0, which="LM", OPinv=operator)
+        order = np.argsort(values)
+        return values[order], vectors[:, order]
     shift = -1e-8 * float(np.max(stiffness.diagonal() / mass.diagonal()))
     shifted = sparse.csc_matrix(stiffness - shift * mass)
     lu = sparse_linalg.splu(shifted, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
@@ -411,7 +447,10 @@ def craig_bampton(matrices: FEMatrices, joints=(), connections=None, keep=(), n_
         k = np.array([joint.stuck_stiffness for joint in joints], dtype=float)
         stuck = (K + b.T @ sparse.diags(k) @ b).tocsr() if joints else K
         count = min(n_check, structure.n_dof, n)
-        full_values, full_vectors = _lowest_modes(stuck, M, count)
+        solve = None
+        if interior.size and boundary.size:
+            solve = _partitioned_inverse(factor, psi, structure.stuck_stiffness()[:n_b, :n_b], boundary, interior)
+        full_values, full_vectors = _lowest_modes(stuck, M, count, solve)
         red_values, red_vectors = scipy.linalg.eigh(structure.stuck_stiffness(), structure.mass,
                                                     subset_by_index=[0, count - 1])
         expanded = basis @ red_vectors
