@@ -366,6 +366,14 @@ def craig_bampton(matrices: FEMatrices, joints=(), connections=None, keep=(), n_
     boundary DOFs gives the full model's boundary displacement exactly (the
     constraint modes are the exact static response, ``K_bb + K_bi Psi`` the
     exact Schur complement).
+
+    The check solves the full stuck model ``K_s phi = omega^2 M phi``
+    (``K_s = K + sum_j k_j b_j b_j^T``) with ``eigsh`` shift-inverted at 0,
+    applying ``K_s^-1`` by block elimination with the factor of ``K_ii``
+    already computed and the small stuck Schur complement (joints change
+    only the boundary block), so no second sparse factorisation is made;
+    models up to ``DENSE_LIMIT`` DOFs are solved dense, and a stuck model
+    with a rigid-body mode is factorised with a small negative shift.
     """
     start = time.perf_counter()
     if not isinstance(matrices, FEMatrices):
