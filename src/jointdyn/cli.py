@@ -98,16 +98,16 @@ def _dof_names(text: str, model) -> list[str]:
 
 def _check_outputs(args) -> None:
     """Refuse unusable output paths before any computation."""
-    for option in ("json", "plot"):
+    for option in ("json", "plot", "history"):
         path = getattr(args, option, None)
         if path is not None:
             output.check(path, f"--{option}")
 
 
-def _write_outputs(args, payload: dict | None = None, figure=None) -> None:
-    """The command's JSON and figure, written together (nothing if either fails)."""
-    outputs = {}
-    if args.plot and figure is not None:
+def _write_outputs(args, payload: dict | None = None, figure=None, extra: dict | None = None) -> None:
+    """The command's JSON, figure and `extra` ``{path: bytes}``, written together (nothing if one fails)."""
+    outputs = dict(extra or {})
+    if getattr(args, "plot", None) and figure is not None:
         from jointdyn.plot import figures
 
         outputs[args.plot] = figures.png_bytes(figure)
@@ -134,17 +134,25 @@ def cmd_simulate(args) -> int:
     from jointdyn import simulate
 
     model = io.load_model(args.model)
+    if args.sample_dt and not args.history:
+        raise ValueError("`--sample-dt` applies to `--history` only")
     method = _validate.configure(args.method, simulate.METHODS, {"dt": args.dt, "n_modes": args.n_modes},
                                  "time integration", labels=_FLAGS)
     modes = io.read_modes(args.modes, model) if args.modes else None
     tracked = "all" if args.dofs is None else _dof_names(args.dofs, model)
     t_end, times = args.t_end, None
-    if args.plot:
+    if args.plot or args.history:
         from jointdyn.modes import default_t_end
 
         t_end = t_end or default_t_end(model.structure)
+    if args.plot:
         times = np.linspace(0.0, t_end, 2001)
-    response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes, extrema_dofs=tracked)
+    history = None
+    if args.history:
+        response, history = _simulate_with_history(args, model, t_end, method, modes, tracked)
+    else:
+        response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes,
+                                     extrema_dofs=tracked)
     print(response.summary(model.name))
     figure = None
     if args.plot:
@@ -156,7 +164,8 @@ def cmd_simulate(args) -> int:
                 response.plot(ax=ax, dof=dof)
         ax.set_title(model.name)
         figure = ax.figure
-    _write_outputs(args, response.to_dict(), figure)
+    extra = {} if history is None else {args.history: history}
+    _write_outputs(args, response.to_dict(), figure, extra)
     return 0
 
 
@@ -285,6 +294,62 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _simulate_with_history(args, model, t_end, method, modes, tracked):
+    """``simulate --history FILE --sample-dt DT``: the response and the sampled history's file contents."""
+    from jointdyn import history
+
+    suffix = Path(args.history).suffix
+    if suffix not in history.FORMATS:
+        raise ValueError(f"`--history` must end in {', '.join(history.FORMATS)}, got {args.history!r}")
+    sample_dt = args.sample_dt or t_end / 1000
+    response, sampled = history.sample_history(model, t_end, sample_dt, method=method, modes=modes,
+                                               extrema_dofs=tracked)
+    try:
+        data = sampled.encode(suffix, dofs=None if isinstance(tracked, str) else tracked)
+    except ImportError as error:  # pyarrow for .parquet
+        raise ValueError(str(error)) from None
+    print(f"history: {sampled.n_times} samples every {sample_dt:.6g} written to {args.history}")
+    return response, data
+
+
+def cmd_reduce(args) -> int:
+    """``jointdyn reduce MODEL --modes N --out reduced.npz``: Craig-Bampton reduction written for reuse."""
+    from jointdyn import fe
+
+    if (args.modes is None) == (args.cutoff_omega is None):
+        raise ValueError("give exactly one of `--modes N` and `--cutoff-omega W`")
+    if args.modes is not None and args.modes < 0:
+        raise ValueError(f"`--modes` must be at least 0, got {args.modes}")
+    if args.check_modes is not None and args.check_modes < 0:
+        raise ValueError(f"`--check-modes` must be at least 0, got {args.check_modes}")
+    if Path(args.out).suffix != ".npz":
+        raise ValueError(f"`--out` must be a .npz file, got {args.out!r}")
+    output.check(args.out, "--out")
+    spec = io.read_fe_model(args.model)
+    reduction = spec.reduce(n_modes=args.modes, cutoff_omega=args.cutoff_omega, n_check=args.check_modes)
+    print(f"{spec.name or 'model'}: {reduction.summary()}; written to {args.out}")
+    archive = {args.out: fe.encode_npz(reduction.matrices, info=reduction.info())}
+    _write_outputs(args, reduction.to_dict(), extra=archive)
+    return 0
+
+
+def _add_reduce_parser(sub) -> None:
+    p = sub.add_parser("reduce", help="Craig-Bampton reduction of an FE model, keeping its joint DOFs",
+                       description="Reduce the [matrices] of MODEL to the DOFs its joints connect (and those of "
+                                   "[initial] and [reduction] keep) plus the lowest fixed-interface modes; report "
+                                   "the reduced stuck modes against the full model's; write the reduced matrices "
+                                   "and DOF map. A model file loads them back with [matrices] file = OUT.")
+    p.add_argument("model", help="model file (TOML) with FE [matrices] and a DOF map")
+    p.add_argument("--modes", type=int, metavar="N", help="fixed-interface modes kept")
+    p.add_argument("--cutoff-omega", type=_positive, metavar="W",
+                   help="instead of --modes: keep every fixed-interface mode up to W (rad/s)")
+    p.add_argument("--check-modes", type=int, metavar="K",
+                   help="stuck modes compared with the full model's (default: min(10, N); 0: no check)")
+    p.add_argument("--out", required=True, metavar="FILE.npz", help="the reduced model")
+    p.add_argument("--json", metavar="FILE", help="write the reduction report as JSON")
+    p.set_defaults(run=cmd_reduce)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="jointdyn", description="Transient response of friction-joint-dominated structures.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -306,6 +371,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modes", metavar="FILE.json", help="also report extrema of these modes (from estimate --json)")
     p.add_argument("--dofs", metavar="NAMES", help="comma-separated DOF names whose extrema are located and plotted "
                    "(default: all; on a large model the extrema search of every DOF costs more than the integration)")
+    p.add_argument("--history", metavar="FILE", help="write the sampled displacements, velocities, slider positions "
+                   "and joint forces (.csv, .npz, or .parquet with pyarrow; only the --dofs DOFs if given)")
+    p.add_argument("--sample-dt", type=_positive, metavar="DT", help="sampling step of --history (default: t_end/1000)")
     outputs(p)
     p.set_defaults(run=cmd_simulate)
 
@@ -367,6 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, metavar="N", help="local processes (default: all cores; 1: in this process)")
     p.add_argument("--max-points", type=_positive_int, metavar="K", help="compute at most K missing points, then stop")
     p.set_defaults(run=cmd_sweep)
+
+    _add_reduce_parser(sub)
 
     p = sub.add_parser("reproduce", help="regenerate the paper's figures and a report")
     p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")

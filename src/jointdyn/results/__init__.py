@@ -12,7 +12,9 @@ the JSON-ready form the command line writes.
 - :mod:`~jointdyn.results.optimum`: :class:`Optimum`, :class:`Verification`,
   :class:`JointRanking` (design);
 - :mod:`~jointdyn.results.comparison`: :class:`Comparison`, :class:`MethodError`;
-- :mod:`~jointdyn.results.sweep`: :class:`SweepTable` (design sweeps).
+- :mod:`~jointdyn.results.sweep`: :class:`SweepTable` (design sweeps);
+- :mod:`~jointdyn.results.reduction`: :class:`~jointdyn.results.reduction.Reduction`
+  (Craig-Bampton), imported from there (it needs the FE matrices).
 
 Modes are numbered from 1 (``"mode 1"`` is the lowest), in labels, arguments
 and JSON alike (:func:`mode_label`).
