@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jointdyn import fe, io
+from jointdyn import fe
+from jointdyn.fe import model_file
 from jointdyn.estimate import estimate
 from jointdyn.estimate import AmplitudeAveraging
 from jointdyn.simulate import simulate
@@ -52,7 +53,7 @@ def test_calculix_round_trip(calculix_run):
     folder = calculix_run
     omega_calculix = fe.read_frequencies(folder / "lap_stuck.dat")
     assert omega_calculix.size == 8
-    spec = io.read_fe_model(folder / "lap.toml")
+    spec = model_file.read_fe_model(folder / "lap.toml")
     assert spec.matrices.n_dof == 1323  # 2 x 225 nodes x 3, less the 9 clamped nodes
     reduction = spec.reduce(n_check=8)
     print(f"\n{reduction.summary()}")

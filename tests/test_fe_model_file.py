@@ -9,7 +9,7 @@ import scipy.sparse as sparse
 
 import fe_models
 from jointdyn import cli, io
-from jointdyn.fe import archive
+from jointdyn.fe import archive, model_file
 from jointdyn.simulate import simulate
 
 JOINTS = """
@@ -117,7 +117,7 @@ def test_reduce_command_writes_a_model_that_loads_back(beam_files, capsys):
     reduced = write(folder, '[matrices]\nfile = "reduced.npz"\n' + JOINTS +
                     '[initial]\ndisplacement = { "node 41 z" = 0.05 }\n', "reduced.toml")
     model = io.load_model(reduced)
-    direct = io.read_fe_model(full).model(io.read_fe_model(full).reduce(n_modes=10))
+    direct = model_file.read_fe_model(full).model(model_file.read_fe_model(full).reduce(n_modes=10))
     np.testing.assert_allclose(model.structure.stiffness, direct.structure.stiffness, rtol=1e-13, atol=1e-13)
     np.testing.assert_array_equal(model.structure.connections, direct.structure.connections)
     np.testing.assert_array_equal(model.initial_displacement, direct.initial_displacement)
@@ -126,7 +126,7 @@ def test_reduce_command_writes_a_model_that_loads_back(beam_files, capsys):
 
 
 def test_a_large_model_needs_a_reduction(tmp_path):
-    bar = fe_models.bar(io.DENSE_MODEL_LIMIT + 1)
+    bar = fe_models.bar(model_file.DENSE_MODEL_LIMIT + 1)
     scipy.io.mmwrite(tmp_path / "M.mtx", bar.mass)
     scipy.io.mmwrite(tmp_path / "K.mtx", bar.stiffness)
     (tmp_path / "dofs.csv").write_text("".join(f"{n},x\n" for n in bar.dof_map.nodes))

@@ -315,6 +315,7 @@ def _simulate_with_history(args, model, t_end, method, modes, tracked):
 def cmd_reduce(args) -> int:
     """``jointdyn reduce MODEL --modes N --out reduced.npz``: Craig-Bampton reduction written for reuse."""
     from jointdyn import fe
+    from jointdyn.fe.model_file import read_fe_model
 
     if (args.modes is None) == (args.cutoff_omega is None):
         raise ValueError("give exactly one of `--modes N` and `--cutoff-omega W`")
@@ -325,7 +326,7 @@ def cmd_reduce(args) -> int:
     if Path(args.out).suffix != ".npz":
         raise ValueError(f"`--out` must be a .npz file, got {args.out!r}")
     output.check(args.out, "--out")
-    spec = io.read_fe_model(args.model)
+    spec = read_fe_model(args.model)
     reduction = spec.reduce(n_modes=args.modes, cutoff_omega=args.cutoff_omega, n_check=args.check_modes)
     print(f"{spec.name or 'model'}: {reduction.summary()}; written to {args.out}")
     archive = {args.out: fe.encode_npz(reduction.matrices, info=reduction.info())}

@@ -92,11 +92,9 @@ from __future__ import annotations
 import json
 import math
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import scipy.linalg
 
 from jointdyn import output, truss
 from jointdyn.joints.jenkins import JenkinsJoint
@@ -109,12 +107,12 @@ class ModelError(ValueError):
     """A model file that cannot be used; the message says where and why."""
 
 
-_TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices", "truss", "reduction"}
+TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices", "truss", "reduction"}
 _DOF_KEYS = {"name", "mass"}
 _SPRING_KEYS = {"between", "stiffness"}
 _DAMPER_KEYS = {"between", "damping"}
 _INITIAL_KEYS = {"displacement"}
-_MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
+MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
 _TRUSS_SCALARS = {  # key -> must be positive (else non-negative)
     "side": True, "axial_rigidity": True, "fitting_mass": True, "zeta": True, "mass_per_length": False,
     "node_mass": False, "mass_proportional_damping": False, "stiffness_proportional_damping": False,
@@ -125,13 +123,13 @@ _TRUSS_JOINTED_KEYS = {"kinds", "bays", "positions"}
 _TRUSS_INITIAL_KEYS = {"tip_load", "tip_displacement"}
 
 
-def _unknown(where: str, table: dict, allowed: set) -> None:
+def check_keys(where: str, table: dict, allowed: set) -> None:
     extra = sorted(set(table) - allowed)
     if extra:
         raise ModelError(f"{where}: unknown key {extra[0]!r}; allowed keys are {sorted(allowed)}")
 
 
-def _number(where: str, table: dict, key: str, positive: bool = True, required: bool = True):
+def number_field(where: str, table: dict, key: str, positive: bool = True, required: bool = True):
     if key not in table:
         if required:
             raise ModelError(f"{where}: missing field `{key}`")
@@ -149,7 +147,7 @@ def _number(where: str, table: dict, key: str, positive: bool = True, required: 
     return value
 
 
-def _list_of_tables(where: str, data: dict, key: str) -> list:
+def list_of_tables(where: str, data: dict, key: str) -> list:
     items = data.get(key, [])
     if not isinstance(items, list) or not all(isinstance(item, dict) for item in items):
         raise ModelError(f"{where}: `{key}` must be an array of tables ([[{key}]])")
@@ -174,7 +172,7 @@ def _between(where: str, table: dict, dof_names: list) -> np.ndarray:
     return vector
 
 
-def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
+def load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
     if not isinstance(value, str):
         raise ModelError(f"{where}: `{key}` must be a file name (.npy, .npz or .mtx), got {value!r}")
     path = (base / value).resolve()
@@ -216,7 +214,7 @@ def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
 
 
 def _joint(where: str, table: dict, dof_names: list, base: Path):
-    _unknown(where, table, {"name", "between", "connection"} | _joint_model_keys())
+    check_keys(where, table, {"name", "between", "connection"} | joint_model_keys())
     name = table.get("name")
     if not isinstance(name, str) or not name:
         raise ModelError(f"{where}: missing field `name` (a non-empty string)")
@@ -230,22 +228,22 @@ def _joint(where: str, table: dict, dof_names: list, base: Path):
             raise ModelError(f"{where}: `connection` must be a list of {len(dof_names)} finite numbers")
         if not np.any(vector):
             raise ModelError(f"{where}: `connection` must not be all zeros")
-    return _joint_model(where, table, name, base), vector
+    return joint_model(where, table, name, base), vector
 
 
 def _jenkins_joint(where: str, table: dict, name: str, base: Path):
     """``type = "jenkins"``: ``stiffness`` and ``slip_force`` (or ``friction_coefficient`` and ``normal_load``)."""
-    stiffness = _number(where, table, "stiffness")
+    stiffness = number_field(where, table, "stiffness")
     has_slip = "slip_force" in table
     has_load = "friction_coefficient" in table or "normal_load" in table
     if has_slip and "normal_load" in table:
         raise ModelError(f"{where}: give `slip_force` or `friction_coefficient` and `normal_load`, not both")
     if has_slip:
-        mu = _number(where, table, "friction_coefficient", required=False)
-        return JenkinsJoint(name, stiffness, _number(where, table, "slip_force"), mu)
+        mu = number_field(where, table, "friction_coefficient", required=False)
+        return JenkinsJoint(name, stiffness, number_field(where, table, "slip_force"), mu)
     if has_load:
-        return JenkinsJoint.from_normal_load(name, stiffness, _number(where, table, "friction_coefficient"),
-                                             _number(where, table, "normal_load"))
+        return JenkinsJoint.from_normal_load(name, stiffness, number_field(where, table, "friction_coefficient"),
+                                             number_field(where, table, "normal_load"))
     raise ModelError(f"{where}: missing field `slip_force` (or `friction_coefficient` and `normal_load`)")
 
 
@@ -276,18 +274,18 @@ JOINT_TYPES = {
 }
 
 
-def _joint_model_keys() -> set:
+def joint_model_keys() -> set:
     """Every key a joint table may hold: ``type`` and the keys of every joint type."""
     return {"type"}.union(*(keys for _, keys in JOINT_TYPES.values()))
 
 
-def _joint_model(where: str, table: dict, name: str, base: Path):
+def joint_model(where: str, table: dict, name: str, base: Path):
     """The joint described by `table` (``type`` and its parameters), called `name`."""
     kind = table.get("type", "jenkins")
     if kind not in JOINT_TYPES:
         raise ModelError(f"{where}: `type` must be one of {list(JOINT_TYPES)}, got {kind!r}")
     reader, keys = JOINT_TYPES[kind]
-    for key in _joint_model_keys() - keys - {"type"}:
+    for key in joint_model_keys() - keys - {"type"}:
         if key in table:
             raise ModelError(f"{where}: `{key}` does not apply to a joint of type {kind!r} (its keys: "
                              f"{', '.join(sorted(keys))})")
@@ -308,25 +306,27 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
     """
     if not isinstance(data, dict):
         raise TypeError(f"`data` must be a parsed TOML document (a dict), got {type(data).__name__}")
-    _unknown(source, data, _TOP_KEYS)
+    check_keys(source, data, TOP_KEYS)
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ModelError(f"{source}: `name` must be a string")
     if "truss" in data:
         for key in ("dof", "spring", "damper", "matrices", "joint", "initial"):
             if key in data:
-                raise ModelError(f"{source}: [truss] cannot be combined with {_table_label(key)} (the truss table "
+                raise ModelError(f"{source}: [truss] cannot be combined with {table_label(key)} (the truss table "
                                  f"describes the whole model, its joints and its initial state)")
         return _truss_model(data["truss"], name, base, source)
-    if "reduction" in data or _is_fe_table(data.get("matrices")):
-        return _fe_model_file(data, base, source).model()
+    if "reduction" in data or is_fe_table(data.get("matrices")):
+        from jointdyn.fe.model_file import fe_model_file
+
+        return fe_model_file(data, base, source).model()
     if "matrices" in data:
         for key in ("dof", "spring", "damper"):
             if key in data:
                 raise ModelError(f"{source}: [matrices] and [[{key}]] cannot be combined")
         table = data["matrices"]
         where = f"{source}: [matrices]"
-        _unknown(where, table, _MATRIX_KEYS)
+        check_keys(where, table, MATRIX_KEYS)
         dof_names = table.get("dofs")
         if not (isinstance(dof_names, list) and dof_names and all(isinstance(d, str) for d in dof_names)):
             raise ModelError(f"{where}: `dofs` must be a non-empty list of DOF names")
@@ -335,42 +335,42 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         for key in ("mass", "stiffness"):
             if key not in table:
                 raise ModelError(f"{where}: missing field `{key}`")
-        mass = _load_matrix(where, base, table["mass"], "mass")
-        stiffness = _load_matrix(where, base, table["stiffness"], "stiffness")
-        damping = (_load_matrix(where, base, table["damping"], "damping") if "damping" in table
+        mass = load_matrix(where, base, table["mass"], "mass")
+        stiffness = load_matrix(where, base, table["stiffness"], "stiffness")
+        damping = (load_matrix(where, base, table["damping"], "damping") if "damping" in table
                    else np.zeros_like(mass))
         for key, matrix in (("mass", mass), ("stiffness", stiffness), ("damping", damping)):
             if matrix.shape != (len(dof_names),) * 2:
                 raise ModelError(f"{where}: `{key}` is {matrix.shape[0]} x {matrix.shape[1]} but there are "
                                  f"{len(dof_names)} DOFs")
     else:
-        dofs = _list_of_tables(source, data, "dof")
+        dofs = list_of_tables(source, data, "dof")
         if not dofs:
             raise ModelError(f"{source}: no [[dof]] given (or a [matrices] table)")
         dof_names, masses = [], []
         for i, table in enumerate(dofs):
             where = f"{source}: [[dof]] {i + 1}"
-            _unknown(where, table, _DOF_KEYS)
+            check_keys(where, table, _DOF_KEYS)
             dof = table.get("name")
             if not isinstance(dof, str) or not dof:
                 raise ModelError(f"{where}: missing field `name` (a non-empty string)")
             if dof in dof_names or dof == GROUND:
                 raise ModelError(f"{where}: DOF name {dof!r} is repeated or reserved")
             dof_names.append(dof)
-            masses.append(_number(f"{where} ({dof})", table, "mass"))
+            masses.append(number_field(f"{where} ({dof})", table, "mass"))
         n = len(dof_names)
         mass = np.diag(masses)
         stiffness = np.zeros((n, n))
         damping = np.zeros((n, n))
         for key, field, matrix, positive in (("spring", "stiffness", stiffness, True),
                                              ("damper", "damping", damping, False)):
-            for i, table in enumerate(_list_of_tables(source, data, key)):
+            for i, table in enumerate(list_of_tables(source, data, key)):
                 where = f"{source}: [[{key}]] {i + 1}"
-                _unknown(where, table, _SPRING_KEYS if key == "spring" else _DAMPER_KEYS)
+                check_keys(where, table, _SPRING_KEYS if key == "spring" else _DAMPER_KEYS)
                 vector = _between(where, table, dof_names)
-                matrix += _number(where, table, field, positive=positive) * np.outer(vector, vector)
+                matrix += number_field(where, table, field, positive=positive) * np.outer(vector, vector)
     joints, connections = [], []
-    for i, table in enumerate(_list_of_tables(source, data, "joint")):
+    for i, table in enumerate(list_of_tables(source, data, "joint")):
         joint, vector = _joint(f"{source}: [[joint]] {i + 1}", table, list(dof_names), base)
         if joint.name in [j.name for j in joints]:
             raise ModelError(f"{source}: [[joint]] {i + 1}: joint name {joint.name!r} is repeated")
@@ -379,7 +379,7 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
     initial = data.get("initial")
     if not isinstance(initial, dict):
         raise ModelError(f"{source}: missing table [initial] with `displacement`")
-    _unknown(f"{source}: [initial]", initial, _INITIAL_KEYS)
+    check_keys(f"{source}: [initial]", initial, _INITIAL_KEYS)
     displacement = initial.get("displacement")
     if not isinstance(displacement, dict) or not displacement:
         raise ModelError(f"{source}: [initial]: `displacement` must be a table of DOF name -> value")
@@ -397,7 +397,13 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         raise ModelError(f"{source}: {error}") from None
 
 
-def _table_label(key: str) -> str:
+def is_fe_table(table) -> bool:
+    """A [matrices] table using more than the plain ``mass/stiffness/damping/dofs`` keys (an FE model,
+    :mod:`jointdyn.fe.model_file`)."""
+    return isinstance(table, dict) and bool(set(table) - MATRIX_KEYS)
+
+
+def table_label(key: str) -> str:
     return f"[{key}]" if key in ("matrices", "initial") else f"[[{key}]]"
 
 
@@ -406,11 +412,11 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
     where = f"{source}: [truss]"
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table")
-    _unknown(where, table, _TRUSS_KEYS)
+    check_keys(where, table, _TRUSS_KEYS)
     fields = {}
     for key, positive in _TRUSS_SCALARS.items():
         if key in table:
-            fields[key] = _number(where, table, key, positive=positive)
+            fields[key] = number_field(where, table, key, positive=positive)
     if "n_bays" in table:
         value = table["n_bays"]
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -424,7 +430,7 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
     if "density" in table or "area" in table:
         if "mass_per_length" in table:
             raise ModelError(f"{where}: give `mass_per_length` or `density` and `area`, not both")
-        fields["mass_per_length"] = _number(where, table, "density") * _number(where, table, "area")
+        fields["mass_per_length"] = number_field(where, table, "density") * number_field(where, table, "area")
     if "zeta" not in table and ("mass_proportional_damping" in table or "stiffness_proportional_damping" in table):
         fields["zeta"] = None
     if "jointed" in table:
@@ -435,7 +441,7 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
         initial = table["initial"]
         if not isinstance(initial, dict):
             raise ModelError(f"{where}.initial: must be a table with `tip_load` or `tip_displacement`")
-        _unknown(f"{where}.initial", initial, _TRUSS_INITIAL_KEYS)
+        check_keys(f"{where}.initial", initial, _TRUSS_INITIAL_KEYS)
         if ("tip_load" in initial) == ("tip_displacement" in initial):
             raise ModelError(f"{where}.initial: give exactly one of `tip_load` and `tip_displacement`")
         for key in _TRUSS_INITIAL_KEYS:
@@ -463,7 +469,7 @@ def _truss_jointed(where: str, value):
     if not isinstance(value, dict):
         raise ModelError(f"{where}: `jointed` must be a table {{kinds, bays, positions}} or a list of member "
                          f"indices, got {value!r}")
-    _unknown(f"{where}.jointed", value, _TRUSS_JOINTED_KEYS)
+    check_keys(f"{where}.jointed", value, _TRUSS_JOINTED_KEYS)
     for key in value:
         item = value[key]
         expected = str if key == "kinds" else int
@@ -481,17 +487,17 @@ def _truss_jointed(where: str, value):
 def _truss_joints(where: str, table, base: Path):
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table with `type` and the joint's parameters")
-    _unknown(where, table, _joint_model_keys() | set(truss.MEMBER_KINDS))
-    own = {key: value for key, value in table.items() if key in _joint_model_keys()}
-    joint = _joint_model(where, own, "J", base)
+    check_keys(where, table, joint_model_keys() | set(truss.MEMBER_KINDS))
+    own = {key: value for key, value in table.items() if key in joint_model_keys()}
+    joint = joint_model(where, own, "J", base)
     by_kind = {}
     for kind in truss.MEMBER_KINDS:
         if kind in table:
             sub_where = f"{where}.{kind}"
             if not isinstance(table[kind], dict):
                 raise ModelError(f"{sub_where}: must be a table with `type` and the joint's parameters")
-            _unknown(sub_where, table[kind], _joint_model_keys())
-            by_kind[kind] = _joint_model(sub_where, table[kind], "J", base)
+            check_keys(sub_where, table[kind], joint_model_keys())
+            by_kind[kind] = joint_model(sub_where, table[kind], "J", base)
     return joint, by_kind
 
 
@@ -501,377 +507,24 @@ def _signed(source: str, dof: str, value) -> float:
     return float(value)
 
 
-# -- finite-element matrices with a DOF map (and Craig-Bampton reduction) ------------------------------------------
-
-_FE_MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs", "dof_map", "file", "variables", "calculix",
-                   "mass_proportional_damping", "stiffness_proportional_damping"}
-_FE_VARIABLE_KEYS = {"mass", "stiffness", "damping", "dof_map"}
-_FE_INITIAL_KEYS = {"displacement", "load"}
-_REDUCTION_KEYS = {"modes", "cutoff_omega", "keep", "check_modes"}
-#: Largest FE model turned into a dense Structure without a [reduction] table.
-DENSE_MODEL_LIMIT = 3000
-
-
-def _is_fe_table(table) -> bool:
-    """A [matrices] table using more than the plain ``mass/stiffness/damping/dofs`` keys."""
-    return isinstance(table, dict) and bool(set(table) - _MATRIX_KEYS)
-
-
-@dataclass(frozen=True)
-class FEModelFile:
-    """A model file's FE matrices, joints and initial state, before any reduction.
-
-    Attributes
-    ----------
-    name : str
-    matrices : FEMatrices
-        The full model (sparse) with its DOF map.
-    joints : tuple of Joint
-    connections : scipy.sparse.csr_matrix, shape (n_joints, n_dof)
-        Row ``j`` is ``b_j`` over the full model's DOFs.
-    displacement, load : dict
-        Full-model row -> initial displacement (length) or static load
-        (force) from ``[initial]``; one of them is empty.
-    reduction : dict or None
-        The ``[reduction]`` table (``n_modes`` or ``cutoff_omega``, ``keep``
-        rows, ``n_check``), None without one.
-    source : str
-        The file, for messages.
-    """
-
-    name: str
-    matrices: object
-    joints: tuple
-    connections: object
-    displacement: dict
-    load: dict
-    reduction: dict | None
-    source: str
-
-    def reduce(self, n_modes: int | None = None, cutoff_omega: float | None = None, n_check: int | None = None):
-        """Craig-Bampton reduction (:func:`jointdyn.reduce.craig_bampton`) keeping the joint DOFs, the
-        ``[reduction]`` ``keep`` DOFs and the DOFs of ``[initial]``.
-
-        `n_modes` / `cutoff_omega` / `n_check` override the ``[reduction]`` table's.
-        """
-        from jointdyn.reduce import craig_bampton
-
-        options = dict(self.reduction or {})
-        if n_modes is not None or cutoff_omega is not None:
-            options["n_modes"], options["cutoff_omega"] = n_modes, cutoff_omega
-        if options.get("n_modes") is None and options.get("cutoff_omega") is None:
-            raise ModelError(f"{self.source}: give the number of fixed-interface modes ([reduction] `modes` or "
-                             f"`cutoff_omega`)")
-        keep = sorted(set(options.get("keep", ())) | set(self.displacement) | set(self.load))
-        try:
-            return craig_bampton(self.matrices, self.joints, self.connections, keep=keep,
-                                 n_modes=options.get("n_modes"), cutoff_omega=options.get("cutoff_omega"),
-                                 n_check=n_check if n_check is not None else options.get("n_check"),
-                                 name=self.name)
-        except (ValueError, TypeError) as error:
-            raise ModelError(f"{self.source}: [reduction]: {error}") from None
-
-    def model(self, reduction=None) -> Model:
-        """The :class:`Model`: reduced (by `reduction`, or by the ``[reduction]`` table) or, for a small
-        model, the full matrices made dense."""
-        if reduction is None and self.reduction is not None:
-            reduction = self.reduce()
-        try:
-            if reduction is not None:
-                structure = reduction.structure
-                rows = {int(row): i for i, row in enumerate(reduction.boundary)}
-                x0 = np.zeros(structure.n_dof)
-                for row, value in self.displacement.items():
-                    x0[rows[row]] = value
-                if self.load:
-                    force = np.zeros(self.matrices.n_dof)
-                    for row, value in self.load.items():
-                        force[row] = value
-                    x0 = self._static(structure, reduction.basis.T @ force)
-            else:
-                n = self.matrices.n_dof
-                if n > DENSE_MODEL_LIMIT:
-                    raise ModelError(f"{self.source}: [matrices] has {n} DOFs, more than {DENSE_MODEL_LIMIT} to "
-                                     f"integrate unreduced: add a [reduction] table (Craig-Bampton, e.g. "
-                                     f"`modes = 20`) or reduce it once with `jointdyn reduce`")
-                damping = self.matrices.damping_or_zero()
-                structure = Structure(mass=self.matrices.mass.toarray(), stiffness=self.matrices.stiffness.toarray(),
-                                      damping=damping.toarray(), joints=self.joints,
-                                      connections=self.connections.toarray(), dof_names=self.matrices.dof_map.names(),
-                                      name=self.name)
-                x0 = np.zeros(n)
-                for row, value in self.displacement.items():
-                    x0[row] = value
-                if self.load:
-                    force = np.zeros(n)
-                    for row, value in self.load.items():
-                        force[row] = value
-                    x0 = self._static(structure, force)
-            return Model(structure, x0, name=self.name)
-        except ModelError:
-            raise
-        except (ValueError, TypeError) as error:
-            raise ModelError(f"{self.source}: {error}") from None
-
-    def _static(self, structure: Structure, force: np.ndarray) -> np.ndarray:
-        """Displacement of the stuck structure under `force` (the release state of ``[initial] load``)."""
-        try:
-            factor = scipy.linalg.cho_factor(structure.stuck_stiffness())
-        except np.linalg.LinAlgError:
-            raise ModelError(f"{self.source}: [initial]: a `load` needs a restrained structure, but the stiffness "
-                             f"with the joints stuck is singular") from None
-        return scipy.linalg.cho_solve(factor, force)
-
-
-def read_fe_model(path) -> FEModelFile:
-    """The FE part of a model file (``[matrices]`` with a DOF map), unreduced.
-
-    For ``jointdyn reduce``; :func:`load_model` reads the same file into a
-    :class:`Model`. Raises :class:`ModelError` with the reason.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise ModelError(f"{path}: no such model file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ModelError(f"{path}: not valid TOML: {error}") from None
-    _unknown(str(path), data, _TOP_KEYS)
-    return _fe_model_file(data, path.parent, str(path))
-
-
-def _fe_path(where: str, base: Path, value, key: str) -> Path:
-    if not isinstance(value, str) or not value:
-        raise ModelError(f"{where}: `{key}` must be a file name, got {value!r}")
-    path = (base / value).resolve()
-    if not path.is_file():
-        raise ModelError(f"{where}: `{key}` file {str(path)!r} does not exist")
-    return path
-
-
-def _fe_matrices(where: str, table: dict, base: Path):
-    """The FEMatrices of an FE [matrices] table (see the module docstring)."""
-    from jointdyn import fe
-
-    _unknown(where, table, _FE_MATRIX_KEYS)
-    sources = [key for key in ("file", "calculix", "stiffness") if key in table]
-    if len(sources) != 1:
-        raise ModelError(f"{where}: give exactly one of `file` (.mat, .op4 or a jointdyn .npz), `calculix` (a job "
-                         f"name) or `mass` and `stiffness` files")
-    if "dofs" in table and "dof_map" in table:
-        raise ModelError(f"{where}: give `dofs` (names) or `dof_map` (a node, direction file), not both")
-    if "dofs" in table:
-        raise ModelError(f"{where}: `dofs` names cannot be combined with {sorted(set(table) - _MATRIX_KEYS)}; "
-                         f"give `dof_map`, a file of node, direction lines")
-    variables = table.get("variables", {})
-    if not isinstance(variables, dict):
-        raise ModelError(f"{where}: `variables` must be a table, e.g. {{ mass = \"M\", stiffness = \"K\" }}")
-    _unknown(f"{where}.variables", variables, _FE_VARIABLE_KEYS)
-    for key, value in variables.items():
-        if not isinstance(value, str) or not value:
-            raise ModelError(f"{where}.variables: `{key}` must be a variable name, got {value!r}")
-    dof_map = _fe_path(where, base, table["dof_map"], "dof_map") if "dof_map" in table else None
-    try:
-        if "calculix" in table:
-            for key in ("mass", "damping", "variables"):
-                if key in table:
-                    raise ModelError(f"{where}: `{key}` does not apply to a CalculiX job (it stores mass and "
-                                     f"stiffness and its own DOF map)")
-            job = table["calculix"]
-            if not isinstance(job, str) or not job:
-                raise ModelError(f"{where}: `calculix` must be a job name (path without extension)")
-            matrices = fe.read_calculix(base / job)
-            if dof_map is not None:
-                raise ModelError(f"{where}: a CalculiX job has its own DOF map; remove `dof_map`")
-        elif "file" in table:
-            for key in ("mass", "damping"):
-                if key in table:
-                    raise ModelError(f"{where}: with `file`, name its matrices in `variables` (not `{key}`)")
-            path = _fe_path(where, base, table["file"], "file")
-            if path.suffix == ".mat":
-                dof_variable = variables.get("dof_map")
-                if dof_variable is not None and dof_map is not None:
-                    raise ModelError(f"{where}: give the DOF map as `variables.dof_map` or `dof_map`, not both")
-                mapping = fe.read_dof_map(dof_map) if dof_map is not None else dof_variable
-                matrices = fe.read_matlab(path, mass=variables.get("mass", "M"),
-                                          stiffness=variables.get("stiffness", "K"),
-                                          damping=variables.get("damping"), dof_map=mapping)
-            elif path.suffix == ".op4":
-                missing = [key for key in ("mass", "stiffness") if key not in variables]
-                if missing:
-                    raise ModelError(f"{where}: an OP4 file needs `variables` naming its `{missing[0]}` matrix, "
-                                     f"e.g. {{ mass = \"MAA\", stiffness = \"KAA\" }}")
-                if "dof_map" in variables:
-                    raise ModelError(f"{where}: an OP4 file holds no DOF map; give `dof_map` (a node, direction "
-                                     f"file)")
-                matrices = fe.read_nastran_op4(path, variables["mass"], variables["stiffness"],
-                                               variables.get("damping"), dof_map)
-            elif path.suffix == ".npz":
-                if variables or dof_map is not None:
-                    raise ModelError(f"{where}: a jointdyn .npz archive carries its matrices and DOF map; remove "
-                                     f"`variables` and `dof_map`")
-                matrices, _ = fe.read_npz(path)
-            else:
-                raise ModelError(f"{where}: `file` must be a .mat, .op4 or jointdyn .npz file, got {path.name}")
-        else:
-            if variables:
-                raise ModelError(f"{where}: `variables` applies to `file` only")
-            if "mass" not in table:
-                raise ModelError(f"{where}: missing field `mass`")
-            if dof_map is None:
-                raise ModelError(f"{where}: missing field `dof_map` (a file of node, direction lines) or `dofs`")
-            loaded = {}
-            for key in ("mass", "stiffness", "damping"):
-                if key in table:
-                    path = _fe_path(where, base, table[key], key)
-                    if path.suffix == ".mtx":
-                        loaded[key] = fe.matrix_market.read_mtx(path, key)
-                    elif path.suffix in (".npy", ".npz"):
-                        loaded[key] = _load_matrix(where, base, table[key], key)
-                    else:
-                        raise ModelError(f"{where}: `{key}` must be a .mtx, .npy or .npz file, got {path.name}")
-            matrices = fe.FEMatrices(loaded["mass"], loaded["stiffness"], loaded.get("damping"),
-                                     fe.read_dof_map(dof_map), source=str(base / table["stiffness"]))
-        alpha = _number(where, table, "mass_proportional_damping", positive=False, required=False)
-        beta = _number(where, table, "stiffness_proportional_damping", positive=False, required=False)
-        if alpha or beta:
-            matrices = matrices.with_rayleigh_damping(alpha or 0.0, beta or 0.0)
-        return matrices
-    except ModelError:
-        raise
-    except ImportError as error:
-        raise ModelError(f"{where}: {error}") from None
-    except (ValueError, TypeError) as error:
-        raise ModelError(f"{where}: {error}") from None
-
-
-def _fe_row(where: str, dof_map, text, what: str) -> int:
-    """Row of the DOF `text` (``"node 12 x"`` or a DOF name such as ``"n12.x"``)."""
-    if not isinstance(text, str):
-        raise ModelError(f"{where}: {what} must be a DOF such as 'node 12 x', got {text!r}")
-    try:
-        return dof_map.find(text)
-    except ValueError as error:
-        raise ModelError(f"{where}: {what} {text!r}: {error}") from None
-
-
-def _fe_model_file(data: dict, base: Path, source: str) -> FEModelFile:
-    """The :class:`FEModelFile` of a parsed model file with FE [matrices]."""
-    import scipy.sparse as sparse
-
-    name = data.get("name", "")
-    if not isinstance(name, str):
-        raise ModelError(f"{source}: `name` must be a string")
-    if "matrices" not in data:
-        raise ModelError(f"{source}: [reduction] needs a [matrices] table with a DOF map")
-    for key in ("dof", "spring", "damper", "truss"):
-        if key in data:
-            raise ModelError(f"{source}: [matrices] and {_table_label(key)} cannot be combined")
-    table = data["matrices"]
-    if not isinstance(table, dict):
-        raise ModelError(f"{source}: [matrices] must be a table")
-    matrices = _fe_matrices(f"{source}: [matrices]", table, base)
-    dof_map = matrices.dof_map
-    n = matrices.n_dof
-    joints, rows, cols, values = [], [], [], []
-    for i, joint_table in enumerate(_list_of_tables(source, data, "joint")):
-        where = f"{source}: [[joint]] {i + 1}"
-        _unknown(where, joint_table, {"name", "between", "connection"} | _joint_model_keys())
-        joint_name = joint_table.get("name")
-        if not isinstance(joint_name, str) or not joint_name:
-            raise ModelError(f"{where}: missing field `name` (a non-empty string)")
-        if joint_name in [j.name for j in joints]:
-            raise ModelError(f"{where}: joint name {joint_name!r} is repeated")
-        if ("between" in joint_table) == ("connection" in joint_table):
-            raise ModelError(f"{where}: give exactly one of `between` or `connection`")
-        if "between" in joint_table:
-            pair = joint_table["between"]
-            if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(p, str) for p in pair)):
-                raise ModelError(f"{where}: `between` must be two DOFs ('node 12 x') or a DOF and 'ground', got "
-                                 f"{pair!r}")
-            ends = [None if end == GROUND else _fe_row(where, dof_map, end, "`between` end") for end in pair]
-            if ends[0] == ends[1]:
-                raise ModelError(f"{where}: `between` must name two different ends, got {pair!r}")
-            for sign, row in zip((1.0, -1.0), ends):
-                if row is not None:
-                    rows.append(len(joints))
-                    cols.append(row)
-                    values.append(sign)
-        else:
-            vector = np.asarray(joint_table["connection"], dtype=float) \
-                if isinstance(joint_table["connection"], list) else None
-            if vector is None or vector.shape != (n,) or not np.all(np.isfinite(vector)) or not np.any(vector):
-                raise ModelError(f"{where}: `connection` must be a list of {n} finite numbers, not all zero")
-            for row in np.flatnonzero(vector):
-                rows.append(len(joints))
-                cols.append(int(row))
-                values.append(float(vector[row]))
-        joints.append(_joint_model(where, joint_table, joint_name, base))
-    connections = sparse.csr_matrix((values, (rows, cols)), shape=(len(joints), n))
-    initial = data.get("initial")
-    where = f"{source}: [initial]"
-    if not isinstance(initial, dict):
-        raise ModelError(f"{source}: missing table [initial] with `displacement` or `load`")
-    _unknown(where, initial, _FE_INITIAL_KEYS)
-    if ("displacement" in initial) == ("load" in initial):
-        raise ModelError(f"{where}: give exactly one of `displacement` and `load` (tables of DOF -> value)")
-    key = "displacement" if "displacement" in initial else "load"
-    entries = initial[key]
-    if not isinstance(entries, dict) or not entries:
-        raise ModelError(f"{where}: `{key}` must be a table of DOF -> value, e.g. {{ \"node 12 z\" = 1e-3 }}")
-    state = {}
-    for label, value in entries.items():
-        row = _fe_row(where, dof_map, label, f"`{key}` DOF")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-            raise ModelError(f"{where}: {key} of {label!r} must be a finite number, got {value!r}")
-        if row in state:
-            raise ModelError(f"{where}: `{key}` names DOF {label!r} twice")
-        state[row] = float(value)
-    reduction = None
-    if "reduction" in data:
-        options = data["reduction"]
-        where = f"{source}: [reduction]"
-        if not isinstance(options, dict):
-            raise ModelError(f"{where}: must be a table with `modes` or `cutoff_omega`")
-        _unknown(where, options, _REDUCTION_KEYS)
-        if ("modes" in options) == ("cutoff_omega" in options):
-            raise ModelError(f"{where}: give exactly one of `modes` (a count) and `cutoff_omega` (rad/s)")
-        reduction = {"n_modes": None, "cutoff_omega": None}
-        if "modes" in options:
-            modes = options["modes"]
-            if isinstance(modes, bool) or not isinstance(modes, int) or modes < 0:
-                raise ModelError(f"{where}: `modes` must be an integer >= 0, got {modes!r}")
-            reduction["n_modes"] = modes
-        else:
-            reduction["cutoff_omega"] = _number(where, options, "cutoff_omega")
-        keep = options.get("keep", [])
-        if not isinstance(keep, list):
-            raise ModelError(f"{where}: `keep` must be a list of DOFs such as 'node 12 z'")
-        reduction["keep"] = [_fe_row(where, dof_map, label, "`keep` DOF") for label in keep]
-        if "check_modes" in options:
-            check = options["check_modes"]
-            if isinstance(check, bool) or not isinstance(check, int) or check < 0:
-                raise ModelError(f"{where}: `check_modes` must be an integer >= 0, got {check!r}")
-            reduction["n_check"] = check
-    return FEModelFile(name=name, matrices=matrices, joints=tuple(joints), connections=connections,
-                       displacement=state if key == "displacement" else {}, load=state if key == "load" else {},
-                       reduction=reduction, source=source)
-
-
-def load_model(path) -> Model:
-    """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
-    path = Path(path)
+def read_toml(path: Path) -> dict:
+    """The parsed TOML of a model file (a UTF-8 byte-order mark is allowed); :class:`ModelError` otherwise."""
     if path.is_dir():
         raise ModelError(f"{path}: is a directory, not a model file")
     if not path.is_file():
         raise ModelError(f"{path}: no such model file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except UnicodeDecodeError as error:
         raise ModelError(f"{path}: not a UTF-8 text file ({error.reason} at byte {error.start})") from None
     except tomllib.TOMLDecodeError as error:
         raise ModelError(f"{path}: not valid TOML: {error}") from None
-    return parse_model(data, base=path.parent, source=str(path))
+
+
+def load_model(path) -> Model:
+    """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
+    path = Path(path)
+    return parse_model(read_toml(path), base=path.parent, source=str(path))
 
 
 def write_json(path, payload: dict) -> None:
