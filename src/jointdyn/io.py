@@ -30,6 +30,35 @@ names); joints then connect DOF names (``between``) or give a connection
 vector ``connection = [...]`` (``b @ x`` is the stretch). Paths are relative
 to the model file.
 
+Finite-element matrices come with a DOF map (node id and direction of each
+row, :mod:`jointdyn.fe`), so that joints and the initial state name nodes::
+
+    [matrices]
+    calculix = "lap_free"            # ccx's lap_free.sti, .mas, .dof; or
+    # file = "rom.mat"               #   MATLAB, with variables = { mass = "M", stiffness = "K",
+    #                                #   damping = "C", dof_map = "dofs" } (defaults M, K), or
+    # file = "model.op4"             #   Nastran OP4 (pyNastran), variables naming its matrices and
+    #                                #   dof_map = "dofs.csv", or
+    # file = "reduced.npz"           #   a jointdyn archive (jointdyn reduce writes one), or
+    # mass = "M.mtx"                 #   .mtx/.npy/.npz files with dof_map = "dofs.csv"
+    # stiffness = "K.mtx"            #   (lines "node, direction")
+    stiffness_proportional_damping = 2e-6   # optional: C += alpha M + beta K (alpha: mass_proportional_damping)
+    [[joint]]
+    name = "bolt1"
+    between = ["node 1170 x", "node 2020 x"]  # or a DOF name "n1170.x", or "ground"
+    stiffness = 5e4
+    slip_force = 12.0
+    [initial]
+    load = { "node 2221 z" = 20.0 }  # released from the stuck static response; or displacement = {...}
+    [reduction]                      # optional: Craig-Bampton (jointdyn.reduce)
+    modes = 12                       # or cutoff_omega (rad/s)
+    keep = ["node 2221 z"]           # further boundary DOFs (joint and [initial] DOFs always are)
+
+Directions are ``x, y, z, rx, ry, rz``; the DOF names of the structure are
+``n<node>.<direction>`` and ``q1, q2, ...`` for the fixed-interface modal
+coordinates of a reduced model. Without ``[reduction]`` a model of more than
+``DENSE_MODEL_LIMIT`` DOFs is refused (it would be made dense).
+
 Instead of all that, a ``[truss]`` table builds the parametric truss beam of
 :mod:`jointdyn.truss`; its keys are the fields of
 :class:`~jointdyn.truss.TrussSpec` (units and meaning there), every one
@@ -62,13 +91,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from jointdyn import output
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
@@ -79,12 +107,12 @@ class ModelError(ValueError):
     """A model file that cannot be used; the message says where and why."""
 
 
-_TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices", "truss"}
+TOP_KEYS = {"name", "dof", "spring", "damper", "joint", "initial", "matrices", "truss", "reduction"}
 _DOF_KEYS = {"name", "mass"}
 _SPRING_KEYS = {"between", "stiffness"}
 _DAMPER_KEYS = {"between", "damping"}
 _INITIAL_KEYS = {"displacement"}
-_MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
+MATRIX_KEYS = {"mass", "stiffness", "damping", "dofs"}
 _TRUSS_SCALARS = {  # key -> must be positive (else non-negative)
     "side": True, "axial_rigidity": True, "fitting_mass": True, "zeta": True, "mass_per_length": False,
     "node_mass": False, "mass_proportional_damping": False, "stiffness_proportional_damping": False,
@@ -95,13 +123,13 @@ _TRUSS_JOINTED_KEYS = {"kinds", "bays", "positions"}
 _TRUSS_INITIAL_KEYS = {"tip_load", "tip_displacement"}
 
 
-def _unknown(where: str, table: dict, allowed: set) -> None:
+def check_keys(where: str, table: dict, allowed: set) -> None:
     extra = sorted(set(table) - allowed)
     if extra:
         raise ModelError(f"{where}: unknown key {extra[0]!r}; allowed keys are {sorted(allowed)}")
 
 
-def _number(where: str, table: dict, key: str, positive: bool = True, required: bool = True):
+def number_field(where: str, table: dict, key: str, positive: bool = True, required: bool = True):
     if key not in table:
         if required:
             raise ModelError(f"{where}: missing field `{key}`")
@@ -119,7 +147,7 @@ def _number(where: str, table: dict, key: str, positive: bool = True, required: 
     return value
 
 
-def _list_of_tables(where: str, data: dict, key: str) -> list:
+def list_of_tables(where: str, data: dict, key: str) -> list:
     items = data.get(key, [])
     if not isinstance(items, list) or not all(isinstance(item, dict) for item in items):
         raise ModelError(f"{where}: `{key}` must be an array of tables ([[{key}]])")
@@ -144,10 +172,12 @@ def _between(where: str, table: dict, dof_names: list) -> np.ndarray:
     return vector
 
 
-def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
+def load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
     if not isinstance(value, str):
         raise ModelError(f"{where}: `{key}` must be a file name (.npy, .npz or .mtx), got {value!r}")
     path = (base / value).resolve()
+    if path.is_dir():
+        raise ModelError(f"{where}: `{key}` file {str(path)!r} is a directory")
     if not path.is_file():
         raise ModelError(f"{where}: `{key}` file {str(path)!r} does not exist")
     try:
@@ -169,15 +199,22 @@ def _load_matrix(where: str, base: Path, value, key: str) -> np.ndarray:
     except ModelError:
         raise
     except Exception as error:  # a corrupt file: report it as a model problem
-        raise ModelError(f"{where}: cannot read `{key}` file {path.name}: {error}") from None
-    matrix = np.asarray(matrix, dtype=float)
+        raise ModelError(f"{where}: cannot read `{key}` file {path.name}: {' '.join(str(error).split())}") from None
+    matrix = np.asarray(matrix)
+    if np.iscomplexobj(matrix):
+        raise ModelError(f"{where}: `{key}` file {path.name} holds complex numbers; a {key} matrix must be real")
+    if matrix.dtype.kind not in "biuf":
+        raise ModelError(f"{where}: `{key}` file {path.name} holds {matrix.dtype} values, not numbers")
+    matrix = matrix.astype(float)
     if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1]:
-        raise ModelError(f"{where}: `{key}` must be a square matrix, got shape {matrix.shape}")
+        raise ModelError(f"{where}: `{key}` in {path.name} must be a square matrix, got shape {matrix.shape}")
+    if not np.all(np.isfinite(matrix)):
+        raise ModelError(f"{where}: `{key}` in {path.name} must contain only finite numbers (it has NaN or inf)")
     return matrix
 
 
 def _joint(where: str, table: dict, dof_names: list, base: Path):
-    _unknown(where, table, {"name", "between", "connection"} | _joint_model_keys())
+    check_keys(where, table, {"name", "between", "connection"} | joint_model_keys())
     name = table.get("name")
     if not isinstance(name, str) or not name:
         raise ModelError(f"{where}: missing field `name` (a non-empty string)")
@@ -191,22 +228,22 @@ def _joint(where: str, table: dict, dof_names: list, base: Path):
             raise ModelError(f"{where}: `connection` must be a list of {len(dof_names)} finite numbers")
         if not np.any(vector):
             raise ModelError(f"{where}: `connection` must not be all zeros")
-    return _joint_model(where, table, name, base), vector
+    return joint_model(where, table, name, base), vector
 
 
 def _jenkins_joint(where: str, table: dict, name: str, base: Path):
     """``type = "jenkins"``: ``stiffness`` and ``slip_force`` (or ``friction_coefficient`` and ``normal_load``)."""
-    stiffness = _number(where, table, "stiffness")
+    stiffness = number_field(where, table, "stiffness")
     has_slip = "slip_force" in table
     has_load = "friction_coefficient" in table or "normal_load" in table
     if has_slip and "normal_load" in table:
         raise ModelError(f"{where}: give `slip_force` or `friction_coefficient` and `normal_load`, not both")
     if has_slip:
-        mu = _number(where, table, "friction_coefficient", required=False)
-        return JenkinsJoint(name, stiffness, _number(where, table, "slip_force"), mu)
+        mu = number_field(where, table, "friction_coefficient", required=False)
+        return JenkinsJoint(name, stiffness, number_field(where, table, "slip_force"), mu)
     if has_load:
-        return JenkinsJoint.from_normal_load(name, stiffness, _number(where, table, "friction_coefficient"),
-                                             _number(where, table, "normal_load"))
+        return JenkinsJoint.from_normal_load(name, stiffness, number_field(where, table, "friction_coefficient"),
+                                             number_field(where, table, "normal_load"))
     raise ModelError(f"{where}: missing field `slip_force` (or `friction_coefficient` and `normal_load`)")
 
 
@@ -218,6 +255,8 @@ def _measured_joint(where: str, table: dict, name: str, base: Path):
     if not isinstance(loops, str):
         raise ModelError(f"{where}: missing field `loops` (the CSV file of measured loops)")
     path = (base / loops).resolve()
+    if path.is_dir():
+        raise ModelError(f"{where}: loops file {str(path)!r} is a directory")
     if not path.is_file():
         raise ModelError(f"{where}: loops file {str(path)!r} does not exist")
     try:
@@ -235,18 +274,18 @@ JOINT_TYPES = {
 }
 
 
-def _joint_model_keys() -> set:
+def joint_model_keys() -> set:
     """Every key a joint table may hold: ``type`` and the keys of every joint type."""
     return {"type"}.union(*(keys for _, keys in JOINT_TYPES.values()))
 
 
-def _joint_model(where: str, table: dict, name: str, base: Path):
+def joint_model(where: str, table: dict, name: str, base: Path):
     """The joint described by `table` (``type`` and its parameters), called `name`."""
     kind = table.get("type", "jenkins")
     if kind not in JOINT_TYPES:
         raise ModelError(f"{where}: `type` must be one of {list(JOINT_TYPES)}, got {kind!r}")
     reader, keys = JOINT_TYPES[kind]
-    for key in _joint_model_keys() - keys - {"type"}:
+    for key in joint_model_keys() - keys - {"type"}:
         if key in table:
             raise ModelError(f"{where}: `{key}` does not apply to a joint of type {kind!r} (its keys: "
                              f"{', '.join(sorted(keys))})")
@@ -265,23 +304,29 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
     source : str
         Name used in error messages.
     """
-    _unknown(source, data, _TOP_KEYS)
+    if not isinstance(data, dict):
+        raise TypeError(f"`data` must be a parsed TOML document (a dict), got {type(data).__name__}")
+    check_keys(source, data, TOP_KEYS)
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ModelError(f"{source}: `name` must be a string")
     if "truss" in data:
         for key in ("dof", "spring", "damper", "matrices", "joint", "initial"):
             if key in data:
-                raise ModelError(f"{source}: [truss] cannot be combined with {_table_label(key)} (the truss table "
+                raise ModelError(f"{source}: [truss] cannot be combined with {table_label(key)} (the truss table "
                                  f"describes the whole model, its joints and its initial state)")
         return _truss_model(data["truss"], name, base, source)
+    if "reduction" in data or is_fe_table(data.get("matrices")):
+        from jointdyn.fe.model_file import fe_model_file
+
+        return fe_model_file(data, base, source).model()
     if "matrices" in data:
         for key in ("dof", "spring", "damper"):
             if key in data:
                 raise ModelError(f"{source}: [matrices] and [[{key}]] cannot be combined")
         table = data["matrices"]
         where = f"{source}: [matrices]"
-        _unknown(where, table, _MATRIX_KEYS)
+        check_keys(where, table, MATRIX_KEYS)
         dof_names = table.get("dofs")
         if not (isinstance(dof_names, list) and dof_names and all(isinstance(d, str) for d in dof_names)):
             raise ModelError(f"{where}: `dofs` must be a non-empty list of DOF names")
@@ -290,42 +335,42 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         for key in ("mass", "stiffness"):
             if key not in table:
                 raise ModelError(f"{where}: missing field `{key}`")
-        mass = _load_matrix(where, base, table["mass"], "mass")
-        stiffness = _load_matrix(where, base, table["stiffness"], "stiffness")
-        damping = (_load_matrix(where, base, table["damping"], "damping") if "damping" in table
+        mass = load_matrix(where, base, table["mass"], "mass")
+        stiffness = load_matrix(where, base, table["stiffness"], "stiffness")
+        damping = (load_matrix(where, base, table["damping"], "damping") if "damping" in table
                    else np.zeros_like(mass))
         for key, matrix in (("mass", mass), ("stiffness", stiffness), ("damping", damping)):
             if matrix.shape != (len(dof_names),) * 2:
                 raise ModelError(f"{where}: `{key}` is {matrix.shape[0]} x {matrix.shape[1]} but there are "
                                  f"{len(dof_names)} DOFs")
     else:
-        dofs = _list_of_tables(source, data, "dof")
+        dofs = list_of_tables(source, data, "dof")
         if not dofs:
             raise ModelError(f"{source}: no [[dof]] given (or a [matrices] table)")
         dof_names, masses = [], []
         for i, table in enumerate(dofs):
             where = f"{source}: [[dof]] {i + 1}"
-            _unknown(where, table, _DOF_KEYS)
+            check_keys(where, table, _DOF_KEYS)
             dof = table.get("name")
             if not isinstance(dof, str) or not dof:
                 raise ModelError(f"{where}: missing field `name` (a non-empty string)")
             if dof in dof_names or dof == GROUND:
                 raise ModelError(f"{where}: DOF name {dof!r} is repeated or reserved")
             dof_names.append(dof)
-            masses.append(_number(f"{where} ({dof})", table, "mass"))
+            masses.append(number_field(f"{where} ({dof})", table, "mass"))
         n = len(dof_names)
         mass = np.diag(masses)
         stiffness = np.zeros((n, n))
         damping = np.zeros((n, n))
         for key, field, matrix, positive in (("spring", "stiffness", stiffness, True),
                                              ("damper", "damping", damping, False)):
-            for i, table in enumerate(_list_of_tables(source, data, key)):
+            for i, table in enumerate(list_of_tables(source, data, key)):
                 where = f"{source}: [[{key}]] {i + 1}"
-                _unknown(where, table, _SPRING_KEYS if key == "spring" else _DAMPER_KEYS)
+                check_keys(where, table, _SPRING_KEYS if key == "spring" else _DAMPER_KEYS)
                 vector = _between(where, table, dof_names)
-                matrix += _number(where, table, field, positive=positive) * np.outer(vector, vector)
+                matrix += number_field(where, table, field, positive=positive) * np.outer(vector, vector)
     joints, connections = [], []
-    for i, table in enumerate(_list_of_tables(source, data, "joint")):
+    for i, table in enumerate(list_of_tables(source, data, "joint")):
         joint, vector = _joint(f"{source}: [[joint]] {i + 1}", table, list(dof_names), base)
         if joint.name in [j.name for j in joints]:
             raise ModelError(f"{source}: [[joint]] {i + 1}: joint name {joint.name!r} is repeated")
@@ -334,7 +379,7 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
     initial = data.get("initial")
     if not isinstance(initial, dict):
         raise ModelError(f"{source}: missing table [initial] with `displacement`")
-    _unknown(f"{source}: [initial]", initial, _INITIAL_KEYS)
+    check_keys(f"{source}: [initial]", initial, _INITIAL_KEYS)
     displacement = initial.get("displacement")
     if not isinstance(displacement, dict) or not displacement:
         raise ModelError(f"{source}: [initial]: `displacement` must be a table of DOF name -> value")
@@ -352,7 +397,13 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         raise ModelError(f"{source}: {error}") from None
 
 
-def _table_label(key: str) -> str:
+def is_fe_table(table) -> bool:
+    """A [matrices] table using more than the plain ``mass/stiffness/damping/dofs`` keys (an FE model,
+    :mod:`jointdyn.fe.model_file`)."""
+    return isinstance(table, dict) and bool(set(table) - MATRIX_KEYS)
+
+
+def table_label(key: str) -> str:
     return f"[{key}]" if key in ("matrices", "initial") else f"[[{key}]]"
 
 
@@ -363,11 +414,11 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
     where = f"{source}: [truss]"
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table")
-    _unknown(where, table, _TRUSS_KEYS)
+    check_keys(where, table, _TRUSS_KEYS)
     fields = {}
     for key, positive in _TRUSS_SCALARS.items():
         if key in table:
-            fields[key] = _number(where, table, key, positive=positive)
+            fields[key] = number_field(where, table, key, positive=positive)
     if "n_bays" in table:
         value = table["n_bays"]
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -381,7 +432,7 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
     if "density" in table or "area" in table:
         if "mass_per_length" in table:
             raise ModelError(f"{where}: give `mass_per_length` or `density` and `area`, not both")
-        fields["mass_per_length"] = _number(where, table, "density") * _number(where, table, "area")
+        fields["mass_per_length"] = number_field(where, table, "density") * number_field(where, table, "area")
     if "zeta" not in table and ("mass_proportional_damping" in table or "stiffness_proportional_damping" in table):
         fields["zeta"] = None
     if "jointed" in table:
@@ -392,7 +443,7 @@ def _truss_model(table, name: str, base: Path, source: str) -> Model:
         initial = table["initial"]
         if not isinstance(initial, dict):
             raise ModelError(f"{where}.initial: must be a table with `tip_load` or `tip_displacement`")
-        _unknown(f"{where}.initial", initial, _TRUSS_INITIAL_KEYS)
+        check_keys(f"{where}.initial", initial, _TRUSS_INITIAL_KEYS)
         if ("tip_load" in initial) == ("tip_displacement" in initial):
             raise ModelError(f"{where}.initial: give exactly one of `tip_load` and `tip_displacement`")
         for key in _TRUSS_INITIAL_KEYS:
@@ -422,7 +473,7 @@ def _truss_jointed(where: str, value):
     if not isinstance(value, dict):
         raise ModelError(f"{where}: `jointed` must be a table {{kinds, bays, positions}} or a list of member "
                          f"indices, got {value!r}")
-    _unknown(f"{where}.jointed", value, _TRUSS_JOINTED_KEYS)
+    check_keys(f"{where}.jointed", value, _TRUSS_JOINTED_KEYS)
     for key in value:
         item = value[key]
         expected = str if key == "kinds" else int
@@ -442,17 +493,17 @@ def _truss_joints(where: str, table, base: Path):
 
     if not isinstance(table, dict):
         raise ModelError(f"{where}: must be a table with `type` and the joint's parameters")
-    _unknown(where, table, _joint_model_keys() | set(truss.MEMBER_KINDS))
-    own = {key: value for key, value in table.items() if key in _joint_model_keys()}
-    joint = _joint_model(where, own, "J", base)
+    check_keys(where, table, joint_model_keys() | set(truss.MEMBER_KINDS))
+    own = {key: value for key, value in table.items() if key in joint_model_keys()}
+    joint = joint_model(where, own, "J", base)
     by_kind = {}
     for kind in truss.MEMBER_KINDS:
         if kind in table:
             sub_where = f"{where}.{kind}"
             if not isinstance(table[kind], dict):
                 raise ModelError(f"{sub_where}: must be a table with `type` and the joint's parameters")
-            _unknown(sub_where, table[kind], _joint_model_keys())
-            by_kind[kind] = _joint_model(sub_where, table[kind], "J", base)
+            check_keys(sub_where, table[kind], joint_model_keys())
+            by_kind[kind] = joint_model(sub_where, table[kind], "J", base)
     return joint, by_kind
 
 
@@ -462,37 +513,29 @@ def _signed(source: str, dof: str, value) -> float:
     return float(value)
 
 
-def load_model(path) -> Model:
-    """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
-    path = Path(path)
+def read_toml(path: Path) -> dict:
+    """The parsed TOML of a model file (a UTF-8 byte-order mark is allowed); :class:`ModelError` otherwise."""
+    if path.is_dir():
+        raise ModelError(f"{path}: is a directory, not a model file")
     if not path.is_file():
         raise ModelError(f"{path}: no such model file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except UnicodeDecodeError as error:
+        raise ModelError(f"{path}: not a UTF-8 text file ({error.reason} at byte {error.start})") from None
+    except tomllib.TOMLDecodeError as error:
         raise ModelError(f"{path}: not valid TOML: {error}") from None
-    return parse_model(data, base=path.parent, source=str(path))
+
+
+def load_model(path) -> Model:
+    """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
+    path = Path(path)
+    return parse_model(read_toml(path), base=path.parent, source=str(path))
 
 
 def write_json(path, payload: dict) -> None:
-    """Write `payload` as JSON atomically (temporary file, then rename); NaN refused."""
-    path = Path(path)
-    text = json.dumps(payload, indent=2, allow_nan=False)
-    atomic_write(path, text.encode("utf-8"))
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write `data` to `path` through a temporary file and a rename: never half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
+    """Write `payload` as JSON (:func:`jointdyn.output.write`: atomic, or through to a device); NaN refused."""
+    output.write(path, output.json_bytes(payload))
 
 
 def read_modes(path, model: Model) -> np.ndarray:
