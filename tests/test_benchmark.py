@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from jointdyn import benchmark
+from jointdyn import benchmark, examples
 from jointdyn.results import Extrema, TimeResponse
 
 
