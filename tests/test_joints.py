@@ -381,3 +381,22 @@ def test_scalar_integrals_of_the_star_coefficients_match_the_averaged_closed_for
         expected_h = 0.0 if u <= 1.0 else (u - 1.0) * float(jenkins.average_damping_star(u))
         assert jenkins._integral_stiffness_star(u) == pytest.approx(expected_g, rel=1e-12, abs=1e-15)
         assert jenkins._integral_damping_star(u) == pytest.approx(expected_h, rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("b_star", [0.5, 1.0 + 1e-3, 1.3, 2.0, 7.0, 300.0])
+def test_fourier_derivatives_against_finite_differences(joint, b_star):
+    """Closed-form slopes (scalar and array paths, and the elements' default) against central differences."""
+    b = b_star * joint.x_crit
+    h = 1e-7 * b
+    plus, minus = joint.fourier_coefficients(b + h), joint.fourier_coefficients(b - h)
+    scalar = joint.fourier_derivatives(float(b))
+    array = joint.fourier_derivatives(np.array([b]))
+    from jointdyn.joints.jenkins import elements_fourier_derivatives
+
+    default = elements_fourier_derivatives(joint.elements(), b)
+    for i in range(2):
+        assert scalar[i] == pytest.approx((plus[i] - minus[i]) / (2 * h), rel=1e-6, abs=1e-9)
+        assert array[i][0] == pytest.approx(scalar[i], rel=1e-12)
+        assert default[i] == pytest.approx(scalar[i], rel=1e-12)
+    # dF_c/dB is continuous at the slip onset (k_d on both sides)
+    assert joint.fourier_derivatives(joint.x_crit * (1 + 1e-12))[0] == pytest.approx(joint.stiffness, rel=1e-5)

@@ -386,3 +386,18 @@ def test_bad_csv_raises_naming_file_and_problem(tmp_path, lines, match):
     with pytest.raises(ValueError, match=match) as error:
         read_loops_csv(path)
     assert str(path) in str(error.value)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1.7])
+def test_fourier_derivatives_are_the_slopes_of_the_interpolated_table(measured, scale):
+    """Analytic slopes of the interpolants against central differences, inside the pieces and below the range."""
+    joint = measured.with_slip_force(scale * measured.slip_force)
+    low, high = joint.amplitude_range
+    for amplitude in [0.3 * low, 0.5 * (low + high), 0.93 * high, 1.31 * joint.linear_limit]:
+        h = 1e-6 * amplitude
+        plus, minus = joint.fourier_coefficients(amplitude + h), joint.fourier_coefficients(amplitude - h)
+        slopes = joint.fourier_derivatives(amplitude)
+        for i in range(2):
+            assert slopes[i] == pytest.approx((plus[i] - minus[i]) / (2 * h), rel=1e-5, abs=1e-8)
+    np.testing.assert_allclose(np.array(joint.fourier_derivatives(np.array([0.5 * (low + high)]))).ravel(),
+                               joint.fourier_derivatives(0.5 * (low + high)))

@@ -16,12 +16,26 @@ displacement::
     damping = 0.02
     [[joint]]
     name = "J1"
-    type = "jenkins"            # or "measured", with loops = "file.csv"
+    type = "jenkins"            # or "measured", with loops = "file.csv"; or "iwan", below
     between = ["x1", "ground"]
     stiffness = 0.5
     slip_force = 0.5            # or friction_coefficient and normal_load
-    [initial]
+    [initial]                   # optional for commands that need no release (backbone)
     displacement = { x1 = 5.0 }
+
+An Iwan joint (:class:`~jointdyn.joints.iwan.IwanJoint`) takes ``stiffness``
+(``K_T``), ``slip_force`` (``F_S``, or ``friction_coefficient`` and
+``normal_load``), ``chi`` and ``beta``, and optionally ``sliders`` (the
+number of Jenkins sliders of its discretisation for time integration)::
+
+    [[joint]]
+    name = "bolt"
+    type = "iwan"
+    between = ["x1", "ground"]
+    stiffness = 0.5
+    slip_force = 0.5
+    chi = -0.5
+    beta = 0.3
 
 Instead of ``[[dof]]``, ``[[spring]]`` and ``[[damper]]`` a ``[matrices]``
 table may give ``mass``, ``stiffness`` and optionally ``damping`` as NumPy
@@ -227,12 +241,44 @@ def _measured_joint(where: str, table: dict, name: str, base: Path):
         raise ModelError(f"{where}: {error}") from None
 
 
+def _iwan_joint(where: str, table: dict, name: str, base: Path):
+    """``type = "iwan"``: ``stiffness`` (K_T), ``slip_force`` (F_S; or ``friction_coefficient`` and
+    ``normal_load``), ``chi``, ``beta`` and optionally ``sliders`` (the discretisation for time integration)."""
+    from jointdyn.joints.iwan import DEFAULT_SLIDERS, IwanJoint
+
+    stiffness = _number(where, table, "stiffness")
+    if "chi" not in table:
+        raise ModelError(f"{where}: missing field `chi` (the microslip exponent, -1 < chi <= 0)")
+    value = table["chi"]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not -1.0 < float(value) <= 0.0:
+        raise ModelError(f"{where}: `chi` must be a number with -1 < chi <= 0, got {value!r}")
+    chi = float(value)
+    beta = _number(where, table, "beta", positive=False)
+    sliders = table.get("sliders", DEFAULT_SLIDERS)
+    if isinstance(sliders, bool) or not isinstance(sliders, int) or sliders < 2:
+        raise ModelError(f"{where}: `sliders` must be an integer >= 2, got {sliders!r}")
+    if "slip_force" in table and "normal_load" in table:
+        raise ModelError(f"{where}: give `slip_force` or `friction_coefficient` and `normal_load`, not both")
+    try:
+        if "slip_force" in table:
+            mu = _number(where, table, "friction_coefficient", required=False)
+            return IwanJoint(name, stiffness, _number(where, table, "slip_force"), chi, beta, sliders, mu)
+        if "friction_coefficient" in table or "normal_load" in table:
+            return IwanJoint.from_normal_load(name, stiffness, _number(where, table, "friction_coefficient"),
+                                              _number(where, table, "normal_load"), chi, beta, sliders)
+    except (ValueError, TypeError) as error:
+        raise ModelError(f"{where}: {error}") from None
+    raise ModelError(f"{where}: missing field `slip_force` (or `friction_coefficient` and `normal_load`)")
+
+
 #: Joint types of model files: ``type`` -> (reader, the keys it takes besides ``type``).
 #: A reader ``(where, table, name, base) -> Joint`` raises :class:`ModelError`; a new joint
 #: type is its module plus one entry here.
 JOINT_TYPES = {
     "jenkins": (_jenkins_joint, {"stiffness", "slip_force", "friction_coefficient", "normal_load"}),
     "measured": (_measured_joint, {"loops"}),
+    "iwan": (_iwan_joint, {"stiffness", "slip_force", "friction_coefficient", "normal_load", "chi", "beta",
+                           "sliders"}),
 }
 
 
@@ -254,7 +300,7 @@ def _joint_model(where: str, table: dict, name: str, base: Path):
     return reader(where, table, name, base)
 
 
-def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Model:
+def parse_model(data: dict, base: Path = Path("."), source: str = "model", require_initial: bool = True) -> Model:
     """Build a :class:`Model` from a parsed TOML document.
 
     Parameters
@@ -265,6 +311,10 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         Folder that relative file names refer to.
     source : str
         Name used in error messages.
+    require_initial : bool
+        If False, a document without ``[initial]`` is accepted and released
+        from rest (zero initial displacement): for what needs no release
+        state (backbones). A ``[truss]`` table always has its release.
     """
     _unknown(source, data, _TOP_KEYS)
     name = data.get("name", "")
@@ -333,11 +383,14 @@ def parse_model(data: dict, base: Path = Path("."), source: str = "model") -> Mo
         joints.append(joint)
         connections.append(vector)
     initial = data.get("initial")
-    if not isinstance(initial, dict):
-        raise ModelError(f"{source}: missing table [initial] with `displacement`")
+    if initial is None and not require_initial:
+        initial = {"displacement": {}}  # no release state: at rest (for commands that need none)
+    elif not isinstance(initial, dict):
+        raise ModelError(f"{source}: missing table [initial] with `displacement` (the release state; only "
+                         f"commands that need none, such as `backbone`, accept a model without it)")
     _unknown(f"{source}: [initial]", initial, _INITIAL_KEYS)
     displacement = initial.get("displacement")
-    if not isinstance(displacement, dict) or not displacement:
+    if not isinstance(displacement, dict) or (not displacement and "initial" in data):
         raise ModelError(f"{source}: [initial]: `displacement` must be a table of DOF name -> value")
     x0 = np.zeros(len(dof_names))
     for dof, value in displacement.items():
@@ -457,8 +510,12 @@ def _signed(source: str, dof: str, value) -> float:
     return float(value)
 
 
-def load_model(path) -> Model:
-    """Read a model file (TOML). Raises :class:`ModelError` with the reason."""
+def load_model(path, require_initial: bool = True) -> Model:
+    """Read a model file (TOML). Raises :class:`ModelError` with the reason.
+
+    With ``require_initial=False`` the ``[initial]`` table may be left out
+    (see :func:`parse_model`).
+    """
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"{path}: no such model file")
@@ -466,7 +523,7 @@ def load_model(path) -> Model:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ModelError(f"{path}: not valid TOML: {error}") from None
-    return parse_model(data, base=path.parent, source=str(path))
+    return parse_model(data, base=path.parent, source=str(path), require_initial=require_initial)
 
 
 def write_json(path, payload: dict) -> None:

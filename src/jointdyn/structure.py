@@ -235,6 +235,36 @@ class Structure:
         return JointElements(np.concatenate(stiffness), np.concatenate(slip_force), np.vstack(rows),
                              np.concatenate(owner))
 
+    def elements_as_joints(self) -> "Structure":
+        """The same structure with every Jenkins element as a joint of its own.
+
+        Element ``e`` of joint ``J`` becomes a
+        :class:`~jointdyn.joints.jenkins.JenkinsJoint` named ``"J[e]"`` (``e``
+        from 0) with the element's stiffness and slip force and ``J``'s
+        connection vector, in the order of :meth:`joint_elements`; a joint of
+        one element keeps its name. The force law, the release state and
+        the time response are the same; what changes is that each joint is
+        one element, which integrators written for Jenkins joints assume.
+        Returns `self` when every joint already is one element.
+
+        Raises
+        ------
+        TypeError
+            As :meth:`joint_elements`, for a joint without a force law.
+        """
+        from jointdyn.joints.jenkins import JenkinsJoint
+
+        elements = self.joint_elements()
+        if elements.n_elements == self.n_joints:
+            return self
+        joints = []
+        for index, joint in enumerate(self.joints):
+            owned = np.flatnonzero(elements.joint == index)
+            for number, e in enumerate(owned):
+                name = joint.name if owned.size == 1 else f"{joint.name}[{number}]"
+                joints.append(JenkinsJoint(name, float(elements.stiffness[e]), float(elements.slip_force[e])))
+        return replace(self, joints=tuple(joints), connections=np.array(elements.connections))
+
     def release_sliders(self, displacement) -> np.ndarray:
         """Slider positions after a quasi-static push from rest to `displacement`.
 

@@ -7,7 +7,8 @@ structure.
 
 What a joint type provides, and who uses it:
 
-- **describing function** :meth:`Joint.fourier_coefficients`: the first
+- **describing function** :meth:`Joint.fourier_coefficients` (and its slopes
+  :meth:`Joint.fourier_derivatives`): the first
   Fourier coefficients of the steady periodic force for a stretch
   ``B cos(theta)`` (paper, Eq. 3)::
 
@@ -213,6 +214,27 @@ class Joint(abc.ABC):
             raise TypeError(f"joint {self.name!r} ({type(self).__name__}) has neither a describing function "
                             "nor a force law")
         return jenkins.elements_fourier_coefficients(elements, amplitude)
+
+    def fourier_derivatives(self, amplitude):
+        """``(dF_c/dB, dF_s/dB)`` at stretch amplitudes `amplitude` (length), force/length.
+
+        The slopes of the describing function: the backbone routes and the
+        harmonic balance at one harmonic need them for their analytic
+        Jacobians (:mod:`jointdyn.backbone`). Same shape as `amplitude`; at a
+        kink (a Jenkins element's slip onset) the value from below.
+
+        Default, for a joint with a force law: the sum of its elements'
+        Jenkins closed forms
+        (:func:`jointdyn.joints.jenkins.elements_fourier_derivatives`). A
+        joint without a force law must override this.
+        """
+        from jointdyn.joints import jenkins
+
+        elements = self.elements()
+        if elements is None:
+            raise TypeError(f"joint {self.name!r} ({type(self).__name__}) has neither describing-function "
+                            "slopes nor a force law")
+        return jenkins.elements_fourier_derivatives(elements, amplitude)
 
     def mean_coefficients(self, lower: float, upper: float) -> tuple[float, float]:
         """Means of ``F_c(A)/A`` and ``-F_s(A)/A`` over stretch amplitudes ``lower <= A <= upper``.

@@ -150,6 +150,26 @@ class JenkinsJoint(Joint):
             return float(in_phase), float(quadrature)
         return in_phase, quadrature
 
+    def fourier_derivatives(self, amplitude):
+        """``(dF_c/dB, dF_s/dB)`` in closed form (:func:`elements_fourier_derivatives`); a float gives floats.
+
+        Parameters
+        ----------
+        amplitude : float or array_like
+            Stretch amplitude ``B`` (length), >= 0.
+        """
+        if isinstance(amplitude, float):  # scalar path (the backbone's Newton iterations): plain math
+            if not (math.isfinite(amplitude) and amplitude >= 0.0):
+                raise ValueError("`amplitude` must be finite and non-negative")
+            x_crit = self.x_crit
+            if amplitude <= x_crit:
+                return self.stiffness, 0.0
+            ratio = x_crit / amplitude
+            theta = math.pi - 2.0 * math.atan(math.sqrt(1.0 / ratio - 1.0))
+            slope = (theta - 0.5 * math.sin(2.0 * theta) - 4.0 * ratio * math.sin(theta)) / math.pi
+            return self.stiffness * slope, -4.0 * self.slip_force / math.pi * ratio * ratio / x_crit
+        return elements_fourier_derivatives(self.elements(), amplitude)
+
     def _scalar_coefficients(self, amplitude: float) -> tuple[float, float]:
         if not (math.isfinite(amplitude) and amplitude >= 0.0):
             raise ValueError("`amplitude` must be finite and non-negative")
@@ -369,6 +389,45 @@ def elements_fourier_coefficients(elements: JenkinsElements, amplitude):
     b_star = b[..., None] / elements.x_crit
     in_phase = np.sum(elements.stiffness * b[..., None] * stiffness_star(b_star), axis=-1)
     quadrature = np.sum(-2.0 * elements.slip_force * b_star * damping_star(b_star), axis=-1)
+    if in_phase.ndim == 0:
+        return float(in_phase), float(quadrature)
+    return in_phase, quadrature
+
+
+def elements_fourier_derivatives(elements: JenkinsElements, amplitude):
+    """``(dF_c/dB, dF_s/dB)`` of parallel Jenkins elements in closed form (force/length).
+
+    Differentiating Eqs. (4)-(6): with ``cos(theta*) = 1 - 2 x_crit / B``,
+    ``d theta*/dB = -2 x_crit / (B^2 sin(theta*))``, so above ``x_crit``::
+
+        dF_c/dB = (k_d / pi) (theta* - sin(2 theta*) / 2 - 4 (x_crit / B) sin(theta*))
+        dF_s/dB = -(4 mu N / pi) x_crit / B^2
+
+    and ``k_d``, 0 at and below ``x_crit`` (``dF_c/dB`` is continuous there,
+    ``dF_s/dB`` jumps: the slip onset is a kink of ``F_s``).
+
+    Parameters
+    ----------
+    elements : JenkinsElements
+    amplitude : float or array_like
+        Stretch amplitude ``B`` (length), >= 0.
+
+    Returns
+    -------
+    in_phase, quadrature : float or ndarray
+        ``dF_c/dB`` and ``dF_s/dB`` (force/length), shaped like `amplitude`.
+    """
+    b = np.asarray(amplitude, dtype=float)
+    if np.any(~np.isfinite(b)) or np.any(b < 0):
+        raise ValueError("`amplitude` must be finite and non-negative")
+    x_crit = elements.x_crit
+    ratio = x_crit / np.maximum(b[..., None], np.finfo(float).tiny)
+    slipping = ratio < 1.0
+    safe = np.where(slipping, ratio, 1.0)
+    theta = np.pi - 2.0 * np.arctan(np.sqrt(1.0 / safe - 1.0))
+    slope = (theta - 0.5 * np.sin(2.0 * theta) - 4.0 * safe * np.sin(theta)) / np.pi
+    in_phase = np.sum(elements.stiffness * np.where(slipping, slope, 1.0), axis=-1)
+    quadrature = np.sum(np.where(slipping, -4.0 * elements.slip_force / np.pi * safe**2 / x_crit, 0.0), axis=-1)
     if in_phase.ndim == 0:
         return float(in_phase), float(quadrature)
     return in_phase, quadrature

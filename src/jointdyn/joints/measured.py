@@ -364,6 +364,33 @@ class MeasuredJoint(Joint):
             return float(in_phase), float(quadrature)
         return in_phase, quadrature
 
+    def fourier_derivatives(self, amplitude):
+        """``(dF_c/dB, dF_s/dB)`` of the interpolated table (force/length), same range as :meth:`fourier_coefficients`.
+
+        With ``r = B / load_scale``, ``k(r)`` and ``E(r)`` the interpolants
+        of the class Notes: ``dF_c/dB = k(r) + r k'(r)`` and
+        ``dF_s/dB = -(E'(r) / r - E(r) / r^2) / pi``, with the derivatives of
+        the PCHIP pieces (and ``k' = 0``, ``E' = 3 E / r`` below the lowest loop).
+        """
+        b = np.asarray(amplitude, dtype=float)
+        self.fourier_coefficients(b)  # the same checks and range
+        reduced = np.minimum(b / self.load_scale, float(self.amplitudes[-1]))
+        low = float(self.amplitudes[0])
+        slope_k = np.where(reduced < low, 0.0,
+                           self._stiffness_curve.derivative()(np.clip(reduced, low, float(self.amplitudes[-1]))))
+        nodes = self._energy_curve.x
+        start = float(nodes[0])
+        energy = self._energy(reduced)
+        moving = reduced > 0.0
+        safe = np.where(moving, reduced, 1.0)
+        slope_e = np.where(reduced < start, 3.0 * energy / safe,
+                           self._energy_curve.derivative()(np.clip(reduced, start, float(nodes[-1]))))
+        in_phase = self._stiffness(reduced) + reduced * slope_k
+        quadrature = np.where(moving, -(slope_e / safe - energy / safe**2) / np.pi, 0.0)
+        if in_phase.ndim == 0:
+            return float(in_phase), float(quadrature)
+        return in_phase, quadrature
+
     def _stiffness(self, reduced: np.ndarray) -> np.ndarray:
         """``k(B)`` of the measured joint at unscaled amplitudes (force/length)."""
         low = float(self.amplitudes[0])

@@ -143,4 +143,8 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
         if modes.ndim != 2 or modes.shape[0] != n:
             raise ValueError(f"`modes` must have shape (n_dof, n_modes) = ({n}, n_modes), got {modes.shape}")
     tracked = _extrema_dofs(model.structure, extrema_dofs)
+    if isinstance(solver, Exact):
+        # the exact integrator takes one Jenkins element per joint: a joint of several elements (a
+        # discretised Iwan joint) is integrated as that many joints on its connection vector
+        model = Model(model.structure.elements_as_joints(), model.initial_displacement, model.name)
     return solver.integrate(model, t_end, output_times, modes, tracked)
