@@ -9,6 +9,8 @@ the JSON-ready form the command line writes.
   integration), :class:`Extrema`, :class:`EnergyAccount`, :class:`JointEvent`;
 - :mod:`~jointdyn.results.estimate`: :class:`DecayEstimate` (approximate
   methods), :class:`LinearizedSystem`, :class:`LinearizedMode`;
+- :mod:`~jointdyn.results.backbone`: :class:`Backbone` (frequency and
+  damping against amplitude);
 - :mod:`~jointdyn.results.optimum`: :class:`Optimum`, :class:`Verification`,
   :class:`JointRanking` (design);
 - :mod:`~jointdyn.results.comparison`: :class:`Comparison`, :class:`MethodError`;
@@ -18,6 +20,7 @@ Modes are numbered from 1 (``"mode 1"`` is the lowest), in labels, arguments
 and JSON alike (:func:`mode_label`).
 """
 
+from jointdyn.results.backbone import Backbone
 from jointdyn.results.comparison import Comparison, MethodError
 from jointdyn.results.estimate import DecayEstimate, LinearizedMode, LinearizedSystem
 from jointdyn.results.optimum import JointRanking, Optimum, Verification
@@ -25,7 +28,7 @@ from jointdyn.results.response import EnergyAccount, Extrema, JointEvent, TimeRe
 from jointdyn.results.sweep import SweepTable
 
 __all__ = [
-    "Comparison", "DecayEstimate", "EnergyAccount", "Extrema", "JointEvent", "JointRanking", "LinearizedMode",
+    "Backbone", "Comparison", "DecayEstimate", "EnergyAccount", "Extrema", "JointEvent", "JointRanking", "LinearizedMode",
     "LinearizedSystem", "MethodError", "Optimum", "SweepTable", "TimeResponse", "Verification", "mode_label",
     "per_dof",
 ]

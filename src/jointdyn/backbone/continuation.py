@@ -1,0 +1,305 @@
+"""Newton's method and predictor-corrector continuation, for any residual with an analytic Jacobian.
+
+Shared by the backbone routes (continuation in amplitude) and the forced
+response (continuation in frequency, through folds). A problem is a
+function ``fun(z, p) -> (R, dR/dz, dR/dp)`` of the unknowns ``z`` (shape
+``(n,)``) and one parameter ``p``, with ``R`` of shape ``(n,)``.
+
+- :func:`newton`: the corrector at a fixed parameter.
+- :func:`sweep`: natural-parameter continuation through given parameter
+  values, with the tangent predictor ``dz/dp = -(dR/dz)^-1 dR/dp`` from the
+  last converged Jacobian and step halving when the corrector fails. The
+  backbone routes use it: a backbone in amplitude has no fold, and the
+  results are wanted at the amplitudes the user gives.
+- :func:`arclength`: pseudo-arclength continuation of the branch
+  ``R(z, p) = 0`` in the arclength ``s`` of ``(z, p)`` (scaled by
+  `weights`), with the tangent predictor, the corrector on
+  ``R = 0, t . (w - w_pred) = 0``, step control by the corrector's
+  iteration count, and the folds (sign changes of ``dp/ds``) reported.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import linalg
+
+
+class ContinuationError(RuntimeError):
+    """The corrector did not converge (even after the allowed step halvings)."""
+
+
+@dataclass(frozen=True)
+class NewtonResult:
+    """A converged Newton solve.
+
+    Attributes
+    ----------
+    z : ndarray, shape (n,)
+    iterations : int
+        Jacobian evaluations (-).
+    factor : tuple
+        ``scipy.linalg.lu_factor`` of ``dR/dz`` at the last iterate, a step
+        below the tolerance from `z` (for the next predictor).
+    d_parameter : ndarray, shape (n,)
+        ``dR/dp`` there.
+    """
+
+    z: np.ndarray
+    iterations: int
+    factor: tuple
+    d_parameter: np.ndarray
+
+
+def newton(fun, z0, parameter: float, tolerance: float = 1e-11, max_iterations: int = 30,
+           scale=None, residual_tolerance: float = 0.0) -> NewtonResult:
+    """Solve ``R(z, parameter) = 0`` by Newton's method from `z0`.
+
+    Converged when the step satisfies ``max_i |dz_i| / scale_i <= tolerance``
+    (`scale` defaults to ``max(1, |z|)``), or at once when
+    ``max_i |R_i| <= residual_tolerance`` (a point that already solves the
+    problem to round-off, where the Jacobian may be singular: a repeated
+    eigenvalue of a linear mode); the factored Jacobian of the last iterate
+    is returned for the caller's predictor.
+
+    Raises
+    ------
+    ContinuationError
+        After `max_iterations` steps, or on a singular Jacobian or a
+        non-finite residual.
+    """
+    z = np.array(z0, dtype=float)
+    for iteration in range(1, max_iterations + 1):
+        residual, jacobian, d_parameter = fun(z, parameter)
+        if not np.all(np.isfinite(residual)):
+            raise ContinuationError(f"the residual is not finite at parameter {parameter:.6g}")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", linalg.LinAlgWarning)
+                factor = linalg.lu_factor(jacobian, check_finite=False)
+        except (ValueError, linalg.LinAlgError) as error:
+            raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}: {error}") from None
+        if np.max(np.abs(residual)) <= residual_tolerance:
+            return NewtonResult(z, iteration, factor, d_parameter)
+        step = linalg.lu_solve(factor, residual, check_finite=False)
+        if not np.all(np.isfinite(step)):
+            raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}")
+        z = z - step
+        reference = np.maximum(np.abs(z), 1.0) if scale is None else scale
+        if np.max(np.abs(step) / reference) <= tolerance:
+            # the Jacobian of the last iterate, a step below `tolerance` away, serves the predictor
+            return NewtonResult(z, iteration, factor, d_parameter)
+    raise ContinuationError(f"Newton did not converge in {max_iterations} iterations at parameter {parameter:.6g} "
+                            f"(last step {np.max(np.abs(step)):.3e})")
+
+
+def sweep(fun, z0, parameters, tolerance: float = 1e-11, max_iterations: int = 30, max_halvings: int = 12,
+          start: float | None = None, residual_tolerance: float = 0.0):
+    """Natural-parameter continuation of ``R(z, p) = 0`` through the values `parameters`.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(z, p) -> (R, dR/dz, dR/dp)``.
+    z0 : array_like, shape (n,)
+        A solution (or a good guess) at `start`.
+    parameters : array_like, shape (m,)
+        Monotonic parameter values at which solutions are returned.
+    start : float or None
+        Parameter of `z0`; None: ``parameters[0]``.
+    residual_tolerance : float
+        See :func:`newton`.
+
+    Returns
+    -------
+    solutions : ndarray, shape (m, n)
+    iterations : int
+        Jacobian evaluations in all (-).
+
+    Raises
+    ------
+    ContinuationError
+        If a step fails after `max_halvings` halvings.
+
+    Notes
+    -----
+    From a converged point ``(z, p)`` the predictor to ``p'`` is
+    ``z + (p' - p) dz/dp`` with ``dz/dp = -(dR/dz)^-1 dR/dp`` (one solve with
+    the factored Jacobian); if the corrector fails, the step is halved and
+    the intermediate point solved first.
+    """
+    targets = np.asarray(parameters, dtype=float)
+    p = float(targets[0] if start is None else start)
+    current = newton(fun, z0, p, tolerance, max_iterations, residual_tolerance=residual_tolerance)
+    total = current.iterations
+    solutions = np.empty((targets.size, current.z.size))
+    for index, target in enumerate(targets.tolist()):
+        while p != target:
+            h = target - p
+            tangent = -linalg.lu_solve(current.factor, current.d_parameter, check_finite=False)
+            if not np.all(np.isfinite(tangent)):  # a singular Jacobian (a repeated linear mode): no predictor
+                tangent = np.zeros_like(tangent)
+            for _ in range(max_halvings + 1):
+                try:
+                    trial = newton(fun, current.z + h * tangent, p + h, tolerance, max_iterations,
+                                   residual_tolerance=residual_tolerance)
+                    break
+                except ContinuationError:
+                    h *= 0.5
+            else:
+                raise ContinuationError(f"continuation failed between parameters {p:.6g} and {target:.6g} "
+                                        f"after {max_halvings} step halvings")
+            total += trial.iterations
+            current = trial
+            p = target if h == target - p else p + h
+        solutions[index] = current.z
+    return solutions, total
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A branch traced by :func:`arclength`.
+
+    Attributes
+    ----------
+    z : ndarray, shape (m, n)
+        Unknowns along the branch.
+    parameter : ndarray, shape (m,)
+    folds : tuple of int
+        Indices ``i`` such that ``dp/ds`` changes sign between points ``i`` and ``i + 1``
+        (a turning point in the parameter between them).
+    fold_parameters : tuple of float
+        The parameter at each fold, from the cubic Hermite interpolant of
+        ``p(s)`` through the two points and their tangents' ``dp/ds``
+        (error ``O(h^3)`` in the step ``h``).
+    iterations : int
+        Jacobian evaluations in all (-).
+    """
+
+    z: np.ndarray
+    parameter: np.ndarray
+    folds: tuple
+    fold_parameters: tuple
+    iterations: int
+
+
+def _tangent(jacobian, d_parameter, weights, previous=None):
+    """Unit tangent (in the weighted norm) of ``R(z, p) = 0``: the null vector of ``[dR/dz, dR/dp]``."""
+    n = jacobian.shape[0]
+    augmented = np.column_stack([jacobian, d_parameter])
+    bordered = np.vstack([augmented, previous if previous is not None else np.r_[np.zeros(n), 1.0]])
+    rhs = np.r_[np.zeros(n), 1.0]
+    tangent = np.linalg.solve(bordered, rhs)
+    tangent /= np.linalg.norm(tangent * weights)
+    if previous is not None and tangent @ previous < 0.0:
+        tangent = -tangent
+    return tangent
+
+
+def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_step: float | None = None,
+              max_step: float | None = None, max_points: int = 10_000, tolerance: float = 1e-11,
+              max_iterations: int = 12, target_iterations: int = 4) -> Branch:
+    """Pseudo-arclength continuation of ``R(z, p) = 0`` from ``(z0, p0)`` until ``p`` passes `p_end`.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(z, p) -> (R, dR/dz, dR/dp)``.
+    z0 : array_like, shape (n,)
+        A solution (or a guess, corrected first) at `p0`.
+    p0, p_end : float
+        Start and end of the parameter range; the branch starts towards `p_end`.
+    step : float
+        First arclength step (in the weighted norm).
+    weights : array_like, shape (n + 1,) or None
+        Scale of each unknown and of the parameter in the arclength; None: ones.
+    min_step, max_step : float or None
+        Step limits; defaults ``step / 1024`` and ``4 step``.
+    max_points : int
+        Safety limit on the number of points.
+    target_iterations : int
+        Corrector iterations aimed at: fewer lengthen the step (up to twice), more shorten it.
+
+    Returns
+    -------
+    Branch
+
+    Raises
+    ------
+    ContinuationError
+        If the corrector fails at the smallest step.
+
+    Notes
+    -----
+    With ``w = (z, p)`` and the unit tangent ``t`` (weighted norm, the
+    orientation kept from one point to the next), the predictor is
+    ``w + h t`` and the corrector solves ``R(w) = 0``,
+    ``(t * weights^2) . (w - w_pred) = 0`` by Newton's method; folds in
+    ``p`` need no special treatment.
+    """
+    weights = np.ones(np.size(z0) + 1) if weights is None else np.asarray(weights, dtype=float)
+    min_step = step / 1024.0 if min_step is None else min_step
+    max_step = 4.0 * step if max_step is None else max_step
+    first = newton(fun, z0, p0, tolerance, 30)
+    total = first.iterations
+    w = np.r_[first.z, p0]
+    residual, jacobian, d_parameter = fun(first.z, p0)
+    tangent = _tangent(jacobian, d_parameter, weights)
+    if (tangent[-1] > 0.0) != (p_end > p0):
+        tangent = -tangent
+    points, params, slopes, lengths = [first.z], [p0], [tangent[-1]], []
+    h = step
+    while len(points) < max_points:
+        predicted = w + h * tangent
+        trial = predicted.copy()
+        converged = False
+        for iteration in range(1, max_iterations + 1):
+            residual, jacobian, d_parameter = fun(trial[:-1], trial[-1])
+            total += 1
+            system = np.vstack([np.column_stack([jacobian, d_parameter]), tangent * weights**2])
+            rhs = np.r_[residual, (tangent * weights**2) @ (trial - predicted)]
+            try:
+                correction = np.linalg.solve(system, rhs)
+            except np.linalg.LinAlgError:
+                break
+            trial = trial - correction
+            if not np.all(np.isfinite(trial)):
+                break
+            if np.max(np.abs(correction) / np.maximum(np.abs(trial), 1.0)) <= tolerance:
+                converged = True
+                break
+        if not converged:
+            h *= 0.5
+            if h < min_step:
+                raise ContinuationError(f"arclength continuation failed at parameter {w[-1]:.6g} with the "
+                                        f"smallest step {min_step:.3g}")
+            continue
+        residual, jacobian, d_parameter = fun(trial[:-1], trial[-1])
+        tangent = _tangent(jacobian, d_parameter, weights, tangent * weights**2)
+        lengths.append(float(np.linalg.norm((trial - w) * weights)))
+        w = trial
+        points.append(w[:-1].copy())
+        params.append(w[-1])
+        slopes.append(tangent[-1])
+        if (w[-1] - p_end) * (p_end - p0) >= 0.0:
+            break
+        h = min(max_step, h * 2.0) if iteration < target_iterations else (
+            max(min_step, h * 0.5) if iteration > target_iterations + 2 else h)
+    slopes = np.array(slopes)
+    folds = tuple(int(i) for i in np.flatnonzero(np.sign(slopes[1:]) != np.sign(slopes[:-1])))
+    fold_parameters = tuple(_hermite_turning_point(params[i], params[i + 1], slopes[i], slopes[i + 1], lengths[i])
+                            for i in folds)
+    return Branch(np.array(points), np.array(params), folds, fold_parameters, total)
+
+
+def _hermite_turning_point(p0, p1, d0, d1, h):
+    """Extremum of the cubic Hermite interpolant of ``p(s)`` on ``[0, h]`` with slopes `d0`, `d1` of opposite sign."""
+    # p(s) = p0 + d0 s + c2 s^2 + c3 s^3
+    c2 = (3.0 * (p1 - p0) / h - 2.0 * d0 - d1) / h
+    c3 = (d0 + d1 - 2.0 * (p1 - p0) / h) / h**2
+    roots = np.roots([3.0 * c3, 2.0 * c2, d0]) if c3 != 0.0 else np.array([-d0 / (2.0 * c2)])
+    real = [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and -1e-9 <= r.real <= h * (1 + 1e-9)]
+    s = real[0] if real else 0.5 * h
+    return float(p0 + d0 * s + c2 * s**2 + c3 * s**3)
