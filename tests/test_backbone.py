@@ -470,3 +470,15 @@ def test_backbone_api_defaults_results_and_validation(tmp_path):
         EPMC(aft="fast")
     with pytest.raises(ValueError, match="damping"):
         QSMA(damping="viscous")
+
+
+def test_describing_function_sparse_jacobian_path_agrees_with_the_dense_one(monkeypatch):
+    from jointdyn.backbone import describing_function
+
+    model = examples.chain()
+    amplitudes = np.geomspace(0.1, 10.0, 9)
+    dense = backbone(model, amplitudes=amplitudes)
+    monkeypatch.setattr(describing_function, "SPARSE_DOF", 1)
+    sparse = backbone(model, amplitudes=amplitudes)
+    np.testing.assert_allclose(sparse.omega, dense.omega, rtol=1e-12)
+    np.testing.assert_allclose(sparse.zeta, dense.zeta, rtol=1e-10)

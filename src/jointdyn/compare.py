@@ -32,7 +32,7 @@ from jointdyn.results import Comparison, Extrema, MethodError
 from jointdyn.simulate import simulate
 from jointdyn.structure import Model
 
-DEFAULT_METHODS = ("exact", "rk4", "half-cycle", "amplitude-averaging")
+DEFAULT_METHODS = ("exact", "rk4", "half-cycle", "amplitude-averaging", "backbone")
 
 
 def swing_errors(reference: Extrema, other: Extrema, initial: float, period: float, scale: float | None = None):
@@ -66,12 +66,13 @@ def _swing_envelope(extrema: Extrema, initial: float):
 
 
 def default_methods(model: Model) -> tuple:
-    """Exact, RK4, Half-Cycle and AA; for several DOF, AA in both modal variants."""
+    """Exact, RK4, Half-Cycle, AA and the backbone's slow flow; for several DOF, AA in both modal variants."""
     if model.structure.n_dof == 1:
         return DEFAULT_METHODS
     from jointdyn.estimate import AmplitudeAveraging
 
-    return ("exact", "rk4", "half-cycle", AmplitudeAveraging(variant="appendix"), AmplitudeAveraging(variant="physical"))
+    return ("exact", "rk4", "half-cycle", AmplitudeAveraging(variant="appendix"), AmplitudeAveraging(variant="physical"),
+            "backbone")
 
 
 def compare(model: Model, t_end: float | None = None, methods=None) -> Comparison:

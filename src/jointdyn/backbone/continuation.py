@@ -3,7 +3,8 @@
 Shared by the backbone routes (continuation in amplitude) and the forced
 response (continuation in frequency, through folds). A problem is a
 function ``fun(z, p) -> (R, dR/dz, dR/dp)`` of the unknowns ``z`` (shape
-``(n,)``) and one parameter ``p``, with ``R`` of shape ``(n,)``.
+``(n,)``) and one parameter ``p``, with ``R`` of shape ``(n,)`` and
+``dR/dz`` a dense array or a scipy sparse matrix (:func:`solve`).
 
 - :func:`newton`: the corrector at a fixed parameter.
 - :func:`sweep`: natural-parameter continuation through given parameter
@@ -20,15 +21,36 @@ function ``fun(z, p) -> (R, dR/dz, dR/dp)`` of the unknowns ``z`` (shape
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
+from scipy import sparse
+from scipy.sparse import linalg as sparse_linalg
 
 
 class ContinuationError(RuntimeError):
     """The corrector did not converge (even after the allowed step halvings)."""
+
+
+def solve(jacobian, rhs) -> np.ndarray:
+    """``jacobian^-1 rhs`` for a dense array (LAPACK) or a scipy sparse matrix (SuperLU, single-threaded).
+
+    Large structured problems (the describing-function route on hundreds of
+    DOF) pass sparse Jacobians: besides being cheaper, SuperLU does not
+    start BLAS threads, which on a loaded machine with few cores can slow a
+    dense solve of a few hundred unknowns by an order of magnitude.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the matrix is singular.
+    """
+    if sparse.issparse(jacobian):
+        try:
+            return sparse_linalg.splu(sparse.csc_matrix(jacobian)).solve(rhs)
+        except RuntimeError as error:  # SuperLU: "Factor is exactly singular"
+            raise np.linalg.LinAlgError(str(error)) from None
+    return np.linalg.solve(jacobian, rhs)
 
 
 @dataclass(frozen=True)
@@ -40,17 +62,25 @@ class NewtonResult:
     z : ndarray, shape (n,)
     iterations : int
         Jacobian evaluations (-).
-    factor : tuple
-        ``scipy.linalg.lu_factor`` of ``dR/dz`` at the last iterate, a step
-        below the tolerance from `z` (for the next predictor).
+    jacobian : ndarray or scipy sparse matrix, shape (n, n)
+        ``dR/dz`` at the last iterate, a step below the tolerance from `z`
+        (for the next predictor).
     d_parameter : ndarray, shape (n,)
         ``dR/dp`` there.
     """
 
     z: np.ndarray
     iterations: int
-    factor: tuple
+    jacobian: np.ndarray
     d_parameter: np.ndarray
+
+    def tangent(self) -> np.ndarray:
+        """``dz/dp = -(dR/dz)^-1 dR/dp``; zero where the Jacobian is singular (no predictor then)."""
+        try:
+            tangent = -solve(self.jacobian, self.d_parameter)
+        except np.linalg.LinAlgError:
+            return np.zeros_like(self.d_parameter)
+        return tangent if np.all(np.isfinite(tangent)) else np.zeros_like(tangent)
 
 
 def newton(fun, z0, parameter: float, tolerance: float = 1e-11, max_iterations: int = 30,
@@ -61,8 +91,8 @@ def newton(fun, z0, parameter: float, tolerance: float = 1e-11, max_iterations: 
     (`scale` defaults to ``max(1, |z|)``), or at once when
     ``max_i |R_i| <= residual_tolerance`` (a point that already solves the
     problem to round-off, where the Jacobian may be singular: a repeated
-    eigenvalue of a linear mode); the factored Jacobian of the last iterate
-    is returned for the caller's predictor.
+    eigenvalue of a linear mode); the Jacobian of the last iterate is
+    returned for the caller's predictor.
 
     Raises
     ------
@@ -75,22 +105,19 @@ def newton(fun, z0, parameter: float, tolerance: float = 1e-11, max_iterations: 
         residual, jacobian, d_parameter = fun(z, parameter)
         if not np.all(np.isfinite(residual)):
             raise ContinuationError(f"the residual is not finite at parameter {parameter:.6g}")
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", linalg.LinAlgWarning)
-                factor = linalg.lu_factor(jacobian, check_finite=False)
-        except (ValueError, linalg.LinAlgError) as error:
-            raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}: {error}") from None
         if np.max(np.abs(residual)) <= residual_tolerance:
-            return NewtonResult(z, iteration, factor, d_parameter)
-        step = linalg.lu_solve(factor, residual, check_finite=False)
+            return NewtonResult(z, iteration, jacobian, d_parameter)
+        try:
+            step = solve(jacobian, residual)
+        except np.linalg.LinAlgError:
+            raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}") from None
         if not np.all(np.isfinite(step)):
             raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}")
         z = z - step
         reference = np.maximum(np.abs(z), 1.0) if scale is None else scale
         if np.max(np.abs(step) / reference) <= tolerance:
             # the Jacobian of the last iterate, a step below `tolerance` away, serves the predictor
-            return NewtonResult(z, iteration, factor, d_parameter)
+            return NewtonResult(z, iteration, jacobian, d_parameter)
     raise ContinuationError(f"Newton did not converge in {max_iterations} iterations at parameter {parameter:.6g} "
                             f"(last step {np.max(np.abs(step)):.3e})")
 
@@ -127,8 +154,8 @@ def sweep(fun, z0, parameters, tolerance: float = 1e-11, max_iterations: int = 3
     -----
     From a converged point ``(z, p)`` the predictor to ``p'`` is
     ``z + (p' - p) dz/dp`` with ``dz/dp = -(dR/dz)^-1 dR/dp`` (one solve with
-    the factored Jacobian); if the corrector fails, the step is halved and
-    the intermediate point solved first.
+    the last Jacobian; none where it is singular); if the corrector fails,
+    the step is halved and the intermediate point solved first.
     """
     targets = np.asarray(parameters, dtype=float)
     p = float(targets[0] if start is None else start)
@@ -138,9 +165,7 @@ def sweep(fun, z0, parameters, tolerance: float = 1e-11, max_iterations: int = 3
     for index, target in enumerate(targets.tolist()):
         while p != target:
             h = target - p
-            tangent = -linalg.lu_solve(current.factor, current.d_parameter, check_finite=False)
-            if not np.all(np.isfinite(tangent)):  # a singular Jacobian (a repeated linear mode): no predictor
-                tangent = np.zeros_like(tangent)
+            tangent = current.tangent()
             for _ in range(max_halvings + 1):
                 try:
                     trial = newton(fun, current.z + h * tangent, p + h, tolerance, max_iterations,

@@ -39,6 +39,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 
 from jointdyn import _validate
 from jointdyn.backbone import _common, continuation
@@ -94,6 +95,10 @@ class DescribingFunction:
                         wall_time_s=time.perf_counter() - start_time)
 
 
+#: Above this many DOF the Jacobian is assembled sparse (SuperLU; see :func:`continuation.solve`).
+SPARSE_DOF = 50
+
+
 class _Problem:
     """Residual and Jacobian of the amplitude-dependent eigenproblem, in ``(u, omega^2)`` and ``s = ln a``."""
 
@@ -105,6 +110,11 @@ class _Problem:
         self.connections = structure.connections
         self.joints = structure.joints
         self.n = structure.n_dof
+        self.sparse = self.n > SPARSE_DOF
+        if self.sparse:
+            self.sparse_mass = sparse.csr_matrix(self.mass)
+            self.sparse_stiffness = sparse.csr_matrix(self.stiffness)
+            self.sparse_connections = sparse.csr_matrix(self.connections)
 
     def round_off(self, shape: np.ndarray, omega2: float) -> float:
         """Residual level of a solution exact to round-off: ``1e-13 (|K_s| + omega^2 |M|) max |u|``."""
@@ -133,14 +143,19 @@ class _Problem:
         stretch, _, secant, tangent, _ = self.joint_terms(u, math.exp(s))
         bt = self.connections.T
         mass_u = self.mass @ u
-        k_secant = self.stiffness + (bt * secant) @ self.connections
-        k_tangent = self.stiffness + (bt * tangent) @ self.connections
-        residual = np.r_[k_secant @ u - lam * mass_u, 0.5 * (u @ mass_u - 1.0)]
+        d_s = np.r_[bt @ ((tangent - secant) * stretch), 0.0]
+        joint_force = bt @ (secant * stretch)  # sum_j k_j b_j (b_j . u)
+        residual = np.r_[self.stiffness @ u + joint_force - lam * mass_u, 0.5 * (u @ mass_u - 1.0)]
+        if self.sparse:
+            b = self.sparse_connections
+            block = self.sparse_stiffness + b.T @ sparse.diags(tangent) @ b - lam * self.sparse_mass
+            column = sparse.csr_matrix(-mass_u[:, None])
+            jacobian = sparse.bmat([[block, column], [column.T * -1.0, None]], format="csc")
+            return residual, jacobian, d_s
         jacobian = np.zeros((n + 1, n + 1))
-        jacobian[:n, :n] = k_tangent - lam * self.mass
+        jacobian[:n, :n] = self.stiffness + (bt * tangent) @ self.connections - lam * self.mass
         jacobian[:n, n] = -mass_u
         jacobian[n, :n] = mass_u
-        d_s = np.r_[bt @ ((tangent - secant) * stretch), 0.0]
         return residual, jacobian, d_s
 
     def damping(self, u: np.ndarray, lam: float, amplitude: float) -> tuple[float, float, float]:

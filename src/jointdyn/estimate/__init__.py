@@ -13,6 +13,7 @@ from __future__ import annotations
 from jointdyn import _validate
 from jointdyn.modes import default_t_end
 from jointdyn.estimate.amplitude_averaging import AmplitudeAveraging, modal_response, reconstruct
+from jointdyn.estimate.backbone import BackboneEstimate
 from jointdyn.estimate.averaging import linearize
 from jointdyn.estimate.half_cycle import HalfCycle, instantaneous_properties
 from jointdyn.estimate.modal import ModalIterationError, ModalLinearization
@@ -23,6 +24,7 @@ from jointdyn.structure import Model
 METHODS = {
     "half-cycle": HalfCycle,
     "amplitude-averaging": AmplitudeAveraging,
+    "backbone": BackboneEstimate,
 }
 
 __all__ = [
@@ -30,6 +32,7 @@ __all__ = [
     "METHODS",
     "HalfCycle",
     "AmplitudeAveraging",
+    "BackboneEstimate",
     "ModalLinearization",
     "ModalIterationError",
     "linearize",
@@ -49,10 +52,13 @@ def estimate(model: Model, t_end: float | None = None, method="amplitude-averagi
         End time (time), > 0; None: the default span
         (:func:`jointdyn.modes.default_t_end`).
     method : str or method object
-        ``"half-cycle"``, ``"amplitude-averaging"`` (default), or a
-        configured :class:`HalfCycle` / :class:`AmplitudeAveraging`, e.g.
-        ``AmplitudeAveraging(variant="appendix", n_modes=10)``. The same
-        method runs on any number of DOF (see the module docstring).
+        ``"half-cycle"``, ``"amplitude-averaging"`` (default), ``"backbone"``
+        (the slow flow of each mode's backbone), or a configured
+        :class:`HalfCycle` / :class:`AmplitudeAveraging` /
+        :class:`BackboneEstimate`, e.g.
+        ``AmplitudeAveraging(variant="appendix", n_modes=10)``,
+        ``BackboneEstimate(route="epmc")``. The same method runs on any
+        number of DOF (see the module docstring).
 
     Returns
     -------

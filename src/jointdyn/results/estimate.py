@@ -127,7 +127,7 @@ class DecayEstimate:
     Attributes
     ----------
     method : str
-        ``"half-cycle"`` or ``"amplitude-averaging"``.
+        ``"half-cycle"``, ``"amplitude-averaging"``, ``"backbone"``, ...
     labels : tuple of str
         What each row describes: the DOF name (single DOF) or mode labels
         (``"mode 1"`` the lowest).
@@ -146,7 +146,11 @@ class DecayEstimate:
     dof_names : tuple of str
         The model's DOF names (they label the mode shapes).
     variant : str or None
-        The modal variant (multi-DOF), None for a single DOF.
+        The modal variant (multi-DOF), None for a single DOF; for the
+        slow-flow estimate (``"backbone"``) the backbone route.
+    backbones : tuple of Backbone or None
+        Slow-flow estimate: the backbone of each row
+        (:class:`~jointdyn.results.backbone.Backbone`).
     wall_time_s : float
         Wall-clock time of the estimate (s).
     """
@@ -161,6 +165,7 @@ class DecayEstimate:
     modes: tuple | None = None
     dof_names: tuple = ()
     variant: str | None = None
+    backbones: tuple | None = None
     wall_time_s: float = 0.0
 
     @property
