@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from jointdyn import cli
@@ -242,3 +243,79 @@ def test_simulate_stuck_modal_reduced_basis(tmp_path, capsys):
     for args in (["--n-modes", "4"], ["--method", "stuck-modal", "--n-modes", "0"]):
         code, _, err = run(capsys, "simulate", TWO_DOF, *args)
         assert code == 2 and len(err.strip().splitlines()) == 1 and "--n-modes" in err
+
+
+IWAN = EXAMPLES / "iwan_sdf.toml"
+
+
+def test_backbone_json_of_one_route_on_a_model_without_initial(tmp_path, capsys):
+    path, plot = tmp_path / "bb.json", tmp_path / "bb.png"
+    code, out, err = run(capsys, "backbone", IWAN, "--amplitudes", "0.01", "1", "9", "--json", path, "--plot", plot)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert data["method"] == "describing-function" and data["mode"] == 1 and data["harmonics"] == 1
+    assert len(data["points"]) == 9
+    assert set(data["points"][0]) == {"amplitude", "omega", "zeta", "dissipated_energy", "A1"}
+    assert set(data["points"][0]["A1"]) == {"x1"}
+    assert plot.stat().st_size > 1000 and "describing-function" in out
+
+
+def test_backbone_several_routes_on_one_plot_and_json(tmp_path, capsys):
+    path, plot = tmp_path / "bb.json", tmp_path / "bb.png"
+    code, out, err = run(capsys, "backbone", SDF, "--method", "describing-function", "epmc", "qsma",
+                         "--harmonics", "3", "--damping", "masing", "--amplitudes", "0.5", "20", "7",
+                         "--json", path, "--plot", plot)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert [b["method"] for b in data["backbones"]] == ["describing-function", "epmc", "qsma"]
+    epmc = data["backbones"][1]
+    assert epmc["harmonics"] == 3 and epmc["points"][0]["convergence"]["harmonics"] == 5
+    assert data["backbones"][2]["damping_model"] == "masing"
+    code, _, err = run(capsys, "backbone", SDF, "--method", "epmc", "--harmonics", "auto", "--tolerance", "1e-3",
+                       "--amplitudes", "2", "20", "3", "--json", path)
+    assert code == 0, err
+    assert json.loads(path.read_text())["points"][0]["harmonics"] >= 1
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--harmonics", "3"], "--harmonics"),
+    (["--method", "epmc", "--harmonics", "two"], "--harmonics"),
+    (["--damping", "loop"], "--damping"),
+    (["--mode", "2"], "mode"),
+    (["--amplitudes", "1", "0.1", "x"], "--amplitudes"),
+])
+def test_backbone_refuses_bad_options_in_one_line(capsys, args, text):
+    code, _, err = run(capsys, "backbone", SDF, *args)
+    assert code == 2 and text in err and len(err.strip().splitlines()) == 1
+
+
+def test_estimate_backbone_with_a_route(tmp_path, capsys):
+    path = tmp_path / "est.json"
+    code, out, err = run(capsys, "estimate", SDF, "--method", "backbone", "--route", "qsma", "--t-end", "40",
+                         "--json", path)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert data["method"] == "backbone" and data["variant"] == "qsma" and len(data["extrema"]["x1"]) > 5
+    code, _, err = run(capsys, "estimate", SDF, "--method", "half-cycle", "--route", "epmc")
+    assert code == 2 and "--route" in err
+
+
+def test_fit_iwan_prints_a_joint_table_and_the_residual(tmp_path, capsys):
+    from jointdyn.joints.iwan import IwanJoint
+    from jointdyn.joints.loops_csv import write_loops_csv
+
+    truth = IwanJoint("t", 3.0, 2.0, -0.4, 0.6)
+    csv = tmp_path / "loops.csv"
+    write_loops_csv(csv, {float(a): truth.loop(float(a), 121) for a in truth.phi_max * np.array([0.1, 0.4, 1.2])})
+    path = tmp_path / "fit.json"
+    code, out, err = run(capsys, "fit-iwan", csv, "--name", "bolt", "--json", path)
+    assert code == 0, err
+    assert 'type = "iwan"' in out and "fit residual" in out
+    data = json.loads(path.read_text())
+    assert data["chi"] == pytest.approx(-0.4, abs=1e-4) and data["residual"] < 1e-6
+
+
+def test_bench_and_demo_know_the_backbone_sections():
+    parser = cli.build_parser()
+    assert parser.parse_args(["bench", "--sections", "backbone"]).sections == ["backbone"]
+    assert parser.parse_args(["demo", "backbones"]).example == "backbones"

@@ -480,7 +480,7 @@ def test_explicit_member_indices_and_rayleigh_keys(tmp_path):
 BAD_TOML = [
     (("side = 0.5 ", "sides = 0.5 "), "[truss]: unknown key 'sides'"),
     (("type = \"jenkins\"", "type = \"jenkins\"\ncolour = 1"), "[truss].joint: unknown key 'colour'"),
-    (("type = \"jenkins\"", "type = \"iwan\""), "`type` must be one of"),
+    (("type = \"jenkins\"", "type = \"rivet\""), "`type` must be one of"),
     (("slip_force = 300.0", ""), "missing field `slip_force`"),
     (("tip_load = [60.0, 0.0]", "tip_force = [60.0, 0.0]"), "[truss].initial: unknown key 'tip_force'"),
     (("tip_load = [60.0, 0.0]", "tip_load = [60.0]"), "`tip_load` must be two numbers"),

@@ -371,7 +371,7 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     return rows, data
 
 
-def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling"), progress=False) -> Path:
+def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "backbone"), progress=False) -> Path:
     """Run the chosen benchmark sections, print the table and write ``benchmark.md`` into `out`."""
     import platform
     import sys
@@ -380,8 +380,10 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling")
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    from jointdyn import benchmark_backbone
+
     counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3, "agreement": len(AGREEMENT_CASES),
-              "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES)}
+              "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES), "backbone": benchmark_backbone.N_STEPS}
     rows = []
     with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=not progress, file=sys.stderr,
               leave=False) as bar:
@@ -389,7 +391,8 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling")
                    "two-dof": lambda: two_dof_rows(progress=bar.update),
                    "truss": lambda: truss_rows(progress=bar.update),
                    "agreement": lambda: agreement_rows(progress=bar.update),
-                   "scaling": lambda: scaling_rows(out, progress=bar.update)[0]}
+                   "scaling": lambda: scaling_rows(out, progress=bar.update)[0],
+                   "backbone": lambda: benchmark_backbone.backbone_rows(progress=bar.update)}
         for section in sections:
             new_rows = runners[section]()
             rows += new_rows

@@ -22,7 +22,11 @@ CRITERIA = ("average-damping", "range", "first-swing", "friction-damping-ratio",
 
 
 #: Flags of the library options they set, for messages.
-_FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant"}
+_FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant", "route": "--route",
+          "tolerance": "--tolerance", "damping": "--damping"}
+
+#: The backbone routes (:data:`jointdyn.backbone.METHODS`, named here so that parsing needs no import).
+BACKBONE_ROUTES = ("describing-function", "epmc", "qsma")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -125,7 +129,8 @@ def cmd_estimate(args) -> int:
 
     model = io.load_model(args.model)
     method = _validate.configure(args.method, estimate.METHODS,
-                                 {"variant": args.modal_variant, "n_modes": args.n_modes}, "estimate", labels=_FLAGS)
+                                 {"variant": args.modal_variant, "n_modes": args.n_modes, "route": args.route},
+                                 "estimate", labels=_FLAGS)
     result = estimate.estimate(model, args.t_end, method=method)
     print(result.summary(model.name))
     if args.plot:
@@ -176,6 +181,67 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def _harmonics(text):
+    """``--harmonics``: an integer >= 1 or ``auto``."""
+    if text is None or text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        raise ValueError(f"`--harmonics` must be an integer >= 1 or 'auto', got {text!r}") from None
+    if value < 1:
+        raise ValueError(f"`--harmonics` must be an integer >= 1 or 'auto', got {text!r}")
+    return value
+
+
+def cmd_backbone(args) -> int:
+    from jointdyn import backbone as backbones
+
+    model = io.load_model(args.model, require_initial=False)
+    amplitudes = _log_grid("--amplitudes", args.amplitudes) if args.amplitudes else None
+    harmonics = _harmonics(args.harmonics)
+    if (harmonics is not None or args.tolerance is not None) and "epmc" not in args.method:
+        raise ValueError("`--harmonics` and `--tolerance` apply to `--method epmc` only")
+    if args.damping is not None and "qsma" not in args.method:
+        raise ValueError("`--damping` applies to `--method qsma` only")
+    results = []
+    for name in dict.fromkeys(args.method):
+        options = {"damping": args.damping} if name == "qsma" else (
+            {"tolerance": args.tolerance} if name == "epmc" else {})
+        method = _validate.configure(name, backbones.METHODS, options, "backbone", labels=_FLAGS)
+        result = backbones.backbone(model, method=method, mode=args.mode, amplitudes=amplitudes,
+                                    harmonics=harmonics if name == "epmc" else None)
+        print(result.summary(model.name))
+        results.append(result)
+    if args.plot:
+        from jointdyn.plot.backbone import plot_backbones
+
+        axes = plot_backbones(results, title=f"{model.name or 'model'}, mode {args.mode}")
+        _save_figure(axes[0].figure, args.plot)
+    if args.json:
+        payload = results[0].to_dict() if len(results) == 1 else {"backbones": [r.to_dict() for r in results]}
+        io.write_json(args.json, payload)
+    return 0
+
+
+def cmd_fit_iwan(args) -> int:
+    from jointdyn.joints import iwan
+    from jointdyn.joints.loops_csv import read_loops_csv
+
+    loops = read_loops_csv(args.loops)
+    fit = iwan.fit_loops(args.name, loops, sliders=args.sliders)
+    joint = fit.joint
+    print(f"[[joint]]\nname = \"{joint.name}\"\ntype = \"iwan\"\nstiffness = {joint.stiffness:.10g}\n"
+          f"slip_force = {joint.slip_force:.10g}\nchi = {joint.chi:.10g}\nbeta = {joint.beta:.10g}\n"
+          f"sliders = {joint.sliders}")
+    print(f"# fit residual: {fit.residual:.3e} (RMS over the {len(fit.amplitudes)} loops of the RMS force error "
+          f"over each loop's peak-to-peak force); dissipation error per loop: "
+          + ", ".join(f"{e:+.2e}" for e in fit.energy_errors))
+    if args.json:
+        io.write_json(args.json, fit.to_dict())
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from jointdyn import report
 
@@ -187,6 +253,12 @@ def cmd_reproduce(args) -> int:
 def cmd_demo(args) -> int:
     from jointdyn import report
 
+    if args.example == "backbones":
+        from jointdyn import report_backbones
+
+        path = report_backbones.backbones_report(Path(args.out), progress=True, reference=args.reference)
+        print(f"report written to {path}")
+        return 0
     path = report.truss_report(Path(args.out), progress=True, reference=args.reference)
     print(f"report written to {path}")
     return 0
@@ -275,13 +347,41 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("estimate", help="Half-Cycle or Amplitude Averaging estimate")
     p.add_argument("model")
-    p.add_argument("--method", choices=["half-cycle", "amplitude-averaging"], required=True)
+    p.add_argument("--method", choices=["half-cycle", "amplitude-averaging", "backbone"], required=True)
     p.add_argument("--t-end", type=_positive, help=f"end time ({default_span})")
     p.add_argument("--modal-variant", choices=["physical", "appendix"],
                    help="how the modes of a multi-DOF model are found (default: physical)")
+    p.add_argument("--route", choices=BACKBONE_ROUTES,
+                   help="backbone: how each mode's backbone is computed (default: describing-function)")
     p.add_argument("--n-modes", type=_positive_int, metavar="N", help="modes kept (default: all up to 50 DOF, else the lowest 10)")
     outputs(p)
     p.set_defaults(run=cmd_estimate)
+
+    p = sub.add_parser("backbone", help="a mode's frequency and damping ratio against its amplitude",
+                       description="Backbone of one mode by the describing function, the EPMC (multi-harmonic "
+                                   "balance) or quasi-static modal analysis; several --method values go on one "
+                                   "plot and into one JSON. The model needs no [initial] table.")
+    p.add_argument("model")
+    p.add_argument("--method", nargs="+", choices=BACKBONE_ROUTES, default=["describing-function"])
+    p.add_argument("--mode", type=_positive_int, default=1, help="mode number (1 = lowest, the default)")
+    p.add_argument("--harmonics", metavar="H", help="epmc: highest (odd) harmonic, or 'auto' (default: 7)")
+    p.add_argument("--tolerance", type=_positive,
+                   help="epmc --harmonics auto: relative change of omega and zeta from H to H+2 accepted "
+                        "(default 1e-4)")
+    p.add_argument("--damping", choices=["loop", "masing"], help="qsma: dissipation from the simulated loop "
+                   "(default) or Masing's rule")
+    p.add_argument("--amplitudes", nargs=3, metavar=("LO", "HI", "N"),
+                   help="N log-spaced modal amplitudes from LO to HI (default: 61 from 0.1 to 100 times the "
+                        "amplitude at which the mode first slips a joint)")
+    outputs(p)
+    p.set_defaults(run=cmd_backbone)
+
+    p = sub.add_parser("fit-iwan", help="fit a four-parameter Iwan joint to measured hysteresis loops")
+    p.add_argument("loops", help="loops CSV (amplitude, displacement, force)")
+    p.add_argument("--name", default="J1", help="name of the fitted joint (default J1)")
+    p.add_argument("--sliders", type=_positive_int, default=80, help="sliders of its discretisation (default 80)")
+    outputs(p, plot=False)
+    p.set_defaults(run=cmd_fit_iwan)
 
     p = sub.add_parser("optimize", help="slip force / normal load that maximises damping")
     p.add_argument("model")
@@ -337,7 +437,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_reproduce)
 
     p = sub.add_parser("demo", help="worked examples beyond the paper")
-    p.add_argument("example", choices=["truss"], help="truss: the built-in 20-bay, 40-joint deployable mast")
+    p.add_argument("example", choices=["truss", "backbones"],
+                   help="truss: the built-in 20-bay, 40-joint deployable mast; backbones: the three backbone "
+                        "routes against each other and their slow-flow transients against exact integration")
     p.add_argument("--out", default="jointdyn-out", help="output folder (default: jointdyn-out)")
     p.add_argument("--reference", choices=["stuck-modal", "exact"], default="stuck-modal",
                    help="reference integrator for the transient (default: stuck-modal)")
@@ -345,8 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="wall time and accuracy of every method, ratios measured in one run")
     p.add_argument("--out", default="jointdyn-bench", help="output folder (default: jointdyn-bench)")
-    p.add_argument("--sections", nargs="+", choices=["single-dof", "two-dof", "truss", "agreement", "scaling"],
-                   default=["single-dof", "two-dof", "truss", "agreement", "scaling"])
+    p.add_argument("--sections", nargs="+",
+                   choices=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone"],
+                   default=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone"])
     p.set_defaults(run=cmd_bench)
     return parser
 

@@ -83,16 +83,23 @@ class NewtonResult:
         return tangent if np.all(np.isfinite(tangent)) else np.zeros_like(tangent)
 
 
+#: Step halvings Newton's method tries when a full step does not reduce the residual.
+MAX_BACKTRACKS = 6
+
+
 def newton(fun, z0, parameter: float, tolerance: float = 1e-11, max_iterations: int = 30,
            scale=None, residual_tolerance: float = 0.0) -> NewtonResult:
-    """Solve ``R(z, parameter) = 0`` by Newton's method from `z0`.
+    """Solve ``R(z, parameter) = 0`` by Newton's method from `z0`, with backtracking.
 
     Converged when the step satisfies ``max_i |dz_i| / scale_i <= tolerance``
     (`scale` defaults to ``max(1, |z|)``), or at once when
     ``max_i |R_i| <= residual_tolerance`` (a point that already solves the
     problem to round-off, where the Jacobian may be singular: a repeated
     eigenvalue of a linear mode); the Jacobian of the last iterate is
-    returned for the caller's predictor.
+    returned for the caller's predictor. A step that does not reduce
+    ``|R|`` (2-norm) is halved, up to :data:`MAX_BACKTRACKS` times: the
+    joint forces are only piecewise smooth (a slip onset is a kink), and a
+    full Newton step across a kink can cycle.
 
     Raises
     ------
@@ -101,23 +108,34 @@ def newton(fun, z0, parameter: float, tolerance: float = 1e-11, max_iterations: 
         non-finite residual.
     """
     z = np.array(z0, dtype=float)
-    for iteration in range(1, max_iterations + 1):
-        residual, jacobian, d_parameter = fun(z, parameter)
+    residual, jacobian, d_parameter = fun(z, parameter)
+    evaluations = 1
+    for _ in range(max_iterations):
         if not np.all(np.isfinite(residual)):
             raise ContinuationError(f"the residual is not finite at parameter {parameter:.6g}")
         if np.max(np.abs(residual)) <= residual_tolerance:
-            return NewtonResult(z, iteration, jacobian, d_parameter)
+            return NewtonResult(z, evaluations, jacobian, d_parameter)
         try:
             step = solve(jacobian, residual)
         except np.linalg.LinAlgError:
             raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}") from None
         if not np.all(np.isfinite(step)):
             raise ContinuationError(f"singular Jacobian at parameter {parameter:.6g}")
-        z = z - step
-        reference = np.maximum(np.abs(z), 1.0) if scale is None else scale
+        reference = np.maximum(np.abs(z - step), 1.0) if scale is None else scale
         if np.max(np.abs(step) / reference) <= tolerance:
             # the Jacobian of the last iterate, a step below `tolerance` away, serves the predictor
-            return NewtonResult(z, iteration, jacobian, d_parameter)
+            return NewtonResult(z - step, evaluations, jacobian, d_parameter)
+        norm = float(np.linalg.norm(residual))
+        factor = 1.0
+        for backtrack in range(MAX_BACKTRACKS + 1):
+            trial = z - factor * step
+            trial_residual, trial_jacobian, trial_parameter = fun(trial, parameter)
+            evaluations += 1
+            if (np.all(np.isfinite(trial_residual)) and np.linalg.norm(trial_residual) < norm) or \
+                    backtrack == MAX_BACKTRACKS:
+                break
+            factor *= 0.5
+        z, residual, jacobian, d_parameter = trial, trial_residual, trial_jacobian, trial_parameter
     raise ContinuationError(f"Newton did not converge in {max_iterations} iterations at parameter {parameter:.6g} "
                             f"(last step {np.max(np.abs(step)):.3e})")
 
@@ -175,7 +193,10 @@ def sweep(fun, z0, parameters, tolerance: float = 1e-11, max_iterations: int = 3
                     h *= 0.5
             else:
                 raise ContinuationError(f"continuation failed between parameters {p:.6g} and {target:.6g} "
-                                        f"after {max_halvings} step halvings")
+                                        f"after {max_halvings} step halvings (the joint forces are only piecewise "
+                                        f"smooth: where an element starts to slip the branch can have a kink or "
+                                        f"turn back; try other parameter values or, for a harmonic balance, "
+                                        f"fewer harmonics)")
             total += trial.iterations
             current = trial
             p = target if h == target - p else p + h

@@ -35,6 +35,16 @@ then limited to one harmonic), and ``d/d ln a`` for the continuation.
 ``harmonics="auto"`` raises ``H`` per point (1, 3, 5, ..) until that change
 is at most `tolerance` in both, and reports the smallest such ``H``.
 
+**Limitation.** The steady force of a Jenkins element is only piecewise
+smooth in the motion: where its stretch range reaches ``2 x_crit`` it
+starts to slip, and its steady slider jumps from "wherever it was" (0 by
+the convention of :mod:`jointdyn.backbone.aft`) to following the
+stretch's extremes, a kink in the balance. With several harmonics the
+branch can turn back at such a kink, and the continuation in amplitude
+then stops with a :class:`~jointdyn.backbone.continuation.ContinuationError`
+(measured on the five-DOF chain of :func:`jointdyn.examples.chain`, mode 1,
+``H >= 7``, near ``a = 5.2``); fewer harmonics or other amplitudes pass.
+
 **Dissipated energy** per cycle, the work of the ``xi`` term::
 
     E_d = xi integral_0^T x'^T M x' dt = pi xi omega a^2 sum_p p^2 (psi_cp^T M psi_cp + psi_sp^T M psi_sp)

@@ -1,4 +1,4 @@
-"""Approximate methods: Half-Cycle and Amplitude Averaging, for any number of DOF.
+"""Approximate methods: Half-Cycle, Amplitude Averaging and the slow flow of a backbone, for any number of DOF.
 
 ``estimate(model, t_end, method)`` returns a :class:`~jointdyn.results.DecayEstimate`
 whose extrema compare one to one with those of

@@ -1,0 +1,289 @@
+"""``jointdyn bench --sections backbone``: the backbone routes' targets, measured in this process.
+
+Timings are the best of several runs (``time.perf_counter``; the process
+CPU time of the best run is given beside it, since a loaded machine
+stretches the wall time), and every ratio compares runs of this process.
+Accuracies are against closed forms, the exact event-driven integrator, or
+a converged run of the same method, as each row says. The functions that
+build the tables are shared with ``jointdyn demo backbones``
+(:mod:`jointdyn.report_backbones`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+from jointdyn import examples
+from jointdyn.backbone import EPMC, QSMA, backbone
+from jointdyn.backbone import _common as backbone_common
+from jointdyn.benchmark import Row
+from jointdyn.joints.iwan import DEFAULT_SLIDERS, IwanJoint, discretisation_error
+from jointdyn.joints.jenkins import JenkinsJoint
+from jointdyn.structure import Model, Structure
+
+#: Progress steps of :func:`backbone_rows`.
+N_STEPS = 7
+
+#: The single-DOF cases of the issue (eps = k_d / (k + k_d); m = k + k_d = mu N / k_d = 1, c = 0.02).
+BACKBONE_EPS = (0.1, 0.25, 0.5, 0.9)
+
+#: The 161-point single-DOF grid: modal amplitudes 0.1 .. 100 x_crit.
+SDF_AMPLITUDES = np.geomspace(0.1, 100.0, 161)
+
+#: The 161-point grid of the paper's two-DOF system (both modes first slip near a = 0.2-0.3).
+TWO_DOF_AMPLITUDES = np.geomspace(0.05, 50.0, 161)
+
+#: The single-DOF slow-flow grid (the swing-map issue's: eps 0.1-0.9, B0* 1.5-12, c = 0.02).
+SLOW_FLOW_EPS = (0.1, 0.25, 0.5, 0.9)
+SLOW_FLOW_B0 = (1.5, 3.0, 5.0, 12.0)
+SLOW_FLOW_T_END = 100.0
+
+
+def timed(run, repeat: int = 3):
+    """``(best wall time, CPU time of that run, result)`` over `repeat` calls."""
+    best, cpu, result = math.inf, math.inf, None
+    for _ in range(repeat):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        result = run()
+        wall = time.perf_counter() - start
+        if wall < best:
+            best, cpu = wall, time.process_time() - start_cpu
+    return best, cpu, result
+
+
+def relative_difference(a, b) -> tuple[float, float]:
+    """``(max |omega_a/omega_b - 1|, max |zeta_a/zeta_b - 1|)`` of two backbones on the same grid."""
+    return (float(np.max(np.abs(a.omega / b.omega - 1.0))), float(np.max(np.abs(a.zeta / b.zeta - 1.0))))
+
+
+def symmetric_two_dof() -> Structure:
+    """Two equal masses, equal springs to ground and between them, a Jenkins joint between them.
+
+    Its antisymmetric mode is the joint's stretch direction and the damping is mass-proportional,
+    so that mode stays real at every amplitude: the describing function and the EPMC at one
+    harmonic solve the same equations there.
+    """
+    return Structure(np.eye(2), np.array([[2.0, -1.0], [-1.0, 2.0]]), 0.02 * np.eye(2),
+                     (JenkinsJoint("J1", 0.5, 0.2),), np.array([[1.0, -1.0]]), name="symmetric two DOF")
+
+
+def route_agreement(model, mode: int, amplitudes, harmonics: int = 7) -> dict:
+    """The three routes on one mode: backbones and their differences from the describing function.
+
+    Returns ``{"backbones": {label: Backbone}, "rows": [(label, d_omega, d_zeta), ...]}`` with the
+    EPMC at one harmonic and at `harmonics`, and the quasi-static route with the loop and with Masing.
+    """
+    curves = {
+        "describing-function": backbone(model, mode=mode, amplitudes=amplitudes),
+        "epmc H=1": backbone(model, method=EPMC(harmonics=1, check=False), mode=mode, amplitudes=amplitudes),
+        f"epmc H={harmonics}": backbone(model, method=EPMC(harmonics=harmonics), mode=mode, amplitudes=amplitudes),
+        "qsma (loop)": backbone(model, method="qsma", mode=mode, amplitudes=amplitudes),
+        "qsma (masing)": backbone(model, method=QSMA(damping="masing"), mode=mode, amplitudes=amplitudes),
+    }
+    reference = curves["describing-function"]
+    rows = [(label, *relative_difference(curve, reference)) for label, curve in curves.items() if curve is not reference]
+    return {"backbones": curves, "rows": rows}
+
+
+def chain_to_ground(n_dof: int = 6) -> Model:
+    """A fixed-free chain of unit masses and springs (k = 1) with Jenkins joints from masses 2, 4, 6 to ground.
+
+    ``k_d = 0.5``, slip force 0.2, 1 % mass-proportional damping in the stuck first mode's scale
+    (``c = 0.01``); released from the tip-loaded static shape scaled to a tip displacement of 3.
+    """
+    names = tuple(f"x{i + 1}" for i in range(n_dof))
+    stiffness = np.zeros((n_dof, n_dof))
+    for i in range(n_dof):
+        b = np.zeros(n_dof)
+        b[i] = 1.0
+        if i:
+            b[i - 1] = -1.0
+        stiffness += np.outer(b, b)
+    at = range(1, n_dof, 2)
+    connections = np.zeros((len(at), n_dof))
+    for row, i in enumerate(at):
+        connections[row, i] = 1.0
+    joints = tuple(JenkinsJoint(f"J{i + 1}", 0.5, 0.2) for i in at)
+    structure = Structure(np.eye(n_dof), stiffness, 0.01 * np.eye(n_dof), joints, connections, names,
+                          name=f"chain, {n_dof} DOF, {len(joints)} joints to ground")
+    return Model(structure, 3.0 * np.arange(1, n_dof + 1) / n_dof)
+
+
+def chain_between(n_dof: int = 6) -> Model:
+    """:func:`jointdyn.examples.chain` with 6 DOF and joints across springs 2, 4, 6 (between masses)."""
+    return examples.chain(n_dof=n_dof, joints_at=(1, 3, 5))
+
+
+def slow_flow_cases():
+    """``(label, model, t_end)``: the single-DOF grid, then the two chains."""
+    cases = []
+    for eps in SLOW_FLOW_EPS:
+        for b0 in SLOW_FLOW_B0:
+            cases.append((f"SDF eps={eps:g} B0*={b0:g}", examples.single_dof(eps, b0=b0), SLOW_FLOW_T_END))
+    cases.append(("chain 6 DOF, joints between masses", chain_between(), 150.0))
+    cases.append(("chain 6 DOF, joints to ground", chain_to_ground(), 150.0))
+    return cases
+
+
+def slow_flow_errors(model, t_end: float) -> dict:
+    """Largest envelope error over the rows (DOF or modes) of each estimate against exact integration.
+
+    Methods: the slow flow by the describing function and by the EPMC (H = 7), AA, Half-Cycle.
+    Returns ``{method key: (max envelope error, max t error)}``; errors as in :mod:`jointdyn.compare`.
+    """
+    from jointdyn.compare import compare
+    from jointdyn.estimate import BackboneEstimate
+
+    comparison = compare(model, t_end, methods=("backbone", BackboneEstimate(route=EPMC(check=False)),
+                                                 "amplitude-averaging", "half-cycle"))
+    out = {}
+    for row in comparison.rows:
+        if row.method == "exact":
+            continue
+        if model.structure.n_dof > 1 and row.label != "mode 1":
+            continue  # the mode the release excites; the others carry a few percent of it
+        previous = out.get(row.method, (0.0, 0.0))
+        out[row.method] = (max(previous[0], row.envelope_error), max(previous[1], row.time_error))
+    return out
+
+
+def pick(errors: dict, key: str):
+    """The entry of `errors` for method `key`, with or without a modal variant in its name."""
+    return next(value for name, value in errors.items() if name == key or name.startswith(key + " ("))
+
+
+def slow_flow_table(progress=None):
+    """``[(case, {method: (envelope error, time error)}), ...]`` over :func:`slow_flow_cases`."""
+    table = []
+    for label, model, t_end in slow_flow_cases():
+        table.append((label, slow_flow_errors(model, t_end)))
+        if progress:
+            progress()
+    return table
+
+
+def iwan_discretisation(chis=(-0.9, -0.5, -0.1, 0.0), betas=(0.0, 1.0), sliders=(10, 20, 40, 80, 160)):
+    """``{N: worst dissipation error over chis x betas}`` over two decades of amplitude, and the fitted order."""
+    worst = {}
+    for n in sliders:
+        worst[n] = max(discretisation_error(IwanJoint("I", 1.0, 1.0, chi, beta), n, 1e-2, 1.0, 1000)[0]
+                       for chi in chis for beta in betas)
+    order = -np.polyfit(np.log(list(worst)), np.log(list(worst.values())), 1)[0]
+    return worst, float(order)
+
+
+def backbone_rows(progress=None, slow_flow=None) -> list[Row]:
+    """The backbone section: agreement, convergence in H, speed, Iwan discretisation, slow flow.
+
+    `slow_flow`: a :func:`slow_flow_table` already computed (the demo report passes its own).
+    """
+    rows = []
+    step = progress or (lambda: None)
+    # EPMC at one harmonic against the describing function
+    worst = (0.0, 0.0)
+    for eps in BACKBONE_EPS:
+        model = examples.single_dof(eps)
+        df = backbone(model, amplitudes=SDF_AMPLITUDES)
+        one = backbone(model, method=EPMC(harmonics=1, check=False), amplitudes=SDF_AMPLITUDES)
+        difference = relative_difference(one, df)
+        worst = (max(worst[0], difference[0]), max(worst[1], difference[1]))
+    met = max(worst) <= 1e-6
+    rows.append(Row("SDF eps 0.1/0.25/0.5/0.9, 161 pts", "epmc H=1 vs describing function", float("nan"),
+                    f"max rel diff omega {worst[0]:.1e}, zeta {worst[1]:.1e}", "", "<= 1e-6", "yes" if met else "no"))
+    symmetric = symmetric_two_dof()
+    a = np.geomspace(0.05, 20.0, 61)
+    difference = relative_difference(backbone(symmetric, method=EPMC(harmonics=1, check=False), mode=2, amplitudes=a),
+                                     backbone(symmetric, mode=2, amplitudes=a))
+    rows.append(Row("symmetric 2-DOF, mode 2 (real mode)", "epmc H=1 vs describing function", float("nan"),
+                    f"max rel diff omega {difference[0]:.1e}, zeta {difference[1]:.1e}", "", "<= 1e-6",
+                    "yes" if max(difference) <= 1e-6 else "no"))
+    paper = examples.two_dof(0.1, (0.0, 4.0))
+    for mode in (1, 2):
+        difference = relative_difference(
+            backbone(paper, method=EPMC(harmonics=1, check=False), mode=mode, amplitudes=TWO_DOF_AMPLITUDES),
+            backbone(paper, mode=mode, amplitudes=TWO_DOF_AMPLITUDES))
+        rows.append(Row(f"paper 2-DOF, mode {mode}", "epmc H=1 vs describing function", float("nan"),
+                        f"max rel diff omega {difference[0]:.1e}, zeta {difference[1]:.1e} (the EPMC mode is "
+                        "complex: friction damping not mass-proportional)", "", "<= 1e-6",
+                        "yes" if max(difference) <= 1e-6 else "no (complex mode)"))
+    step()
+    # convergence in H on the single DOF with eps = 0.9
+    model = examples.single_dof(0.9)
+    h7 = backbone(model, method=EPMC(harmonics=7), amplitudes=SDF_AMPLITUDES)
+    h21 = backbone(model, method=EPMC(harmonics=21, check=False), amplitudes=SDF_AMPLITUDES)
+    d_omega, d_zeta = relative_difference(h7, h21)
+    rows.append(Row("SDF eps=0.9, 161 pts", "epmc H=7 vs H=21", float("nan"),
+                    f"max rel diff omega {d_omega:.1e}, zeta {d_zeta:.1e}; per-point check H=7 vs 9: omega "
+                    f"{h7.convergence['omega'].max():.1e}, zeta {h7.convergence['zeta'].max():.1e}", "",
+                    "issue: up to 3e-4 / 8e-4", "reported"))
+    tolerance = 1e-4
+    wall, cpu, auto = timed(lambda: backbone(model, method=EPMC(harmonics="auto", tolerance=tolerance),
+                                             amplitudes=SDF_AMPLITUDES), repeat=1)
+    error = relative_difference(auto, h21)
+    rows.append(Row("SDF eps=0.9, 161 pts", f"epmc H=auto, tolerance {tolerance:g}", wall,
+                    f"H {auto.harmonics_used.min()}..{auto.harmonics_used.max()}; vs H=21: omega {error[0]:.1e}, zeta "
+                    f"{error[1]:.1e}; cpu {cpu:.2f} s", "", "tolerance met per point",
+                    "yes" if np.all(auto.convergence["omega"] <= tolerance)
+                    and np.all(auto.convergence["zeta"] <= tolerance) else "no"))
+    step()
+    # speed
+    model = examples.single_dof(0.5)
+    wall_df, _, _ = timed(lambda: backbone(model, amplitudes=SDF_AMPLITUDES), repeat=5)
+    wall, cpu, result = timed(lambda: backbone(model, method=EPMC(harmonics=7, check=False), amplitudes=SDF_AMPLITUDES),
+                              repeat=5)
+    rows.append(Row("SDF eps=0.5, 161 pts", "epmc H=7", wall, f"cpu {cpu:.3f} s, {result.iterations} Newton iterations",
+                    f"{wall / wall_df:.1f}x the describing function", "<= 0.3 s", "yes" if wall <= 0.3 else "no"))
+    wall_checked, cpu_checked, _ = timed(lambda: backbone(model, method=EPMC(harmonics=7), amplitudes=SDF_AMPLITUDES),
+                                         repeat=3)
+    rows.append(Row("SDF eps=0.5, 161 pts", "epmc H=7 with H=9 check", wall_checked, f"cpu {cpu_checked:.3f} s",
+                    f"{wall_checked / wall:.1f}x unchecked"))
+    rows.append(Row("SDF eps=0.5, 161 pts", "describing function", wall_df, "closed form to 1e-13"))
+    wall2, cpu2, result2 = timed(lambda: backbone(paper, method=EPMC(harmonics=7, check=False), mode=1,
+                                                  amplitudes=TWO_DOF_AMPLITUDES), repeat=5)
+    rows.append(Row("paper 2-DOF mode 1, 161 pts", "epmc H=7", wall2,
+                    f"cpu {cpu2:.3f} s, {result2.iterations} Newton iterations", "", "<= 0.5 s",
+                    "yes" if wall2 <= 0.5 else "no"))
+    step()
+    truss = examples.truss()
+    structure = truss.structure
+    _, shape = backbone_common.stuck_mode(structure, 1, truss.initial_displacement)
+    amplitudes = backbone_common.default_amplitudes(structure, shape, 50)
+    label = f"truss {structure.n_dof} DOF/{structure.n_joints} J, mode 1, 50 pts"
+    wall_t, cpu_t, df = timed(lambda: backbone(truss, amplitudes=amplitudes), repeat=3)
+    rows.append(Row(label, "describing function", wall_t, f"cpu {cpu_t:.2f} s, {df.iterations} Newton iterations",
+                    "", "<= 2 s", "yes" if wall_t <= 2.0 else "no"))
+    wall_q, cpu_q, qsma = timed(lambda: backbone(truss, method="qsma", amplitudes=amplitudes), repeat=3)
+    rows.append(Row(label, "qsma (loop)", wall_q, f"cpu {cpu_q:.2f} s, {qsma.iterations} stick/slip events",
+                    f"{wall_q / wall_t:.1f}x the describing function", "<= 5 s", "yes" if wall_q <= 5.0 else "no"))
+    wall_m, cpu_m, _ = timed(lambda: backbone(truss, method=QSMA(damping="masing"), amplitudes=amplitudes), repeat=3)
+    rows.append(Row(label, "qsma (masing)", wall_m, f"cpu {cpu_m:.2f} s", "", "<= 5 s", "yes" if wall_m <= 5 else "no"))
+    step()
+    worst, order = iwan_discretisation(sliders=tuple(sorted({10, 20, 40, DEFAULT_SLIDERS, 160})))
+    text = ", ".join(f"N={n}: {e:.2%}" for n, e in worst.items())
+    rows.append(Row("Iwan, chi -0.9..0, beta 0/1, A 1e-2..1 phi_max", f"discretised, default N = {DEFAULT_SLIDERS}",
+                    float("nan"), f"worst dissipation error {text}; error ~ N^-{order:.2f}", "", "<= 1 %",
+                    "yes" if worst[DEFAULT_SLIDERS] <= 0.01 else "no"))
+    step()
+    table = slow_flow_table() if slow_flow is None else slow_flow
+    keys = ("backbone (describing-function)", "backbone (epmc)", "amplitude-averaging", "half-cycle")
+    sdf = [errors for label, errors in table if label.startswith("SDF")]
+    for key in keys:
+        values = [pick(errors, key)[0] for errors in sdf]
+        rows.append(Row("SDF grid eps 0.1-0.9 x B0* 1.5-12", f"{key}", float("nan"),
+                        f"envelope err / x0: median {np.median(values):.3f}, max {np.max(values):.3f}", "",
+                        "reported (swing map: issue 9, not in this branch)", ""))
+    for label, errors in table:
+        if label.startswith("SDF"):
+            continue
+        rows.append(Row(label, "mode 1 envelope err / ||y0||", float("nan"),
+                        "; ".join(f"{key.replace('backbone ', 'slow flow ')} {pick(errors, key)[0]:.3f}"
+                                  for key in keys)))
+    step()
+    rows.append(Row("machine", f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}", float("nan"),
+                    "wall times are the best of several runs; cpu = process time of that run"))
+    step()
+    return rows
