@@ -23,7 +23,7 @@ from jointdyn.joints.iwan import IwanJoint
 from jointdyn.joints.jenkins import JenkinsJoint, elements_fourier_coefficients
 from jointdyn.joints.measured import MeasuredJoint, jenkins_loops
 from jointdyn.results import Backbone
-from jointdyn.structure import Model, Structure
+from jointdyn.structure import Structure
 
 EPS_CASES = (0.1, 0.25, 0.5, 0.9)
 AMPLITUDES = np.geomspace(0.1, 100.0, 41)  # x_crit = 1 in the paper's single-DOF models
