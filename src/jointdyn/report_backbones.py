@@ -243,7 +243,7 @@ def _truss(out: Path, sections: list, step, reference: str) -> None:
 
 def _slow_flow(sections: list, table) -> None:
     keys = ("backbone (describing-function)", "backbone (epmc)", "amplitude-averaging", "half-cycle")
-    rows, best, small = [], {key: 0 for key in keys}, []
+    rows, best, small, onset = [], {key: 0 for key in keys}, [], []
     for label, errors in table:
         values = [benchmark_backbone.pick(errors, key)[0] for key in keys]
         rows.append((label, *(f"{value:.3f}" for value in values)))
@@ -251,15 +251,18 @@ def _slow_flow(sections: list, table) -> None:
             best[keys[int(np.argmin(values))]] += 1
             if " eps=0.1 " in label or " eps=0.25 " in label:
                 small.append((values[0], values[2], values[3]))
+            if label.endswith("B0*=1.5"):
+                onset.append(values[3] < values[0])
     n_sdf = sum(best.values())
     small = np.array(small)
     summary = (f"Over the {n_sdf} single-DOF cases the smallest error is the slow flow's (either route) in "
                f"{best[keys[0]] + best[keys[1]]}, AA's in {best[keys[2]]}, Half-Cycle's in {best[keys[3]]}. At "
                f"eps 0.1-0.25 the slow flow (describing function) is at most {small[:, 0].max():.3f} of `x0`, "
-               f"against {small[:, 1].max():.3f} for AA and {small[:, 2].max():.3f} for Half-Cycle; Half-Cycle is "
-               "better just above the slip onset (B0* = 1.5), where one extremum-to-extremum step with the "
-               "instantaneous damping follows the abrupt loss of damping at `x_crit` more closely than an average "
-               "over the cycle.")
+               f"against {small[:, 1].max():.3f} for AA and {small[:, 2].max():.3f} for Half-Cycle.")
+    if onset and all(onset):
+        summary += (" Just above the slip onset (B0* = 1.5) Half-Cycle is better in every case: one extremum-to-"
+                    "extremum step with the instantaneous damping follows the abrupt loss of damping at `x_crit` "
+                    "more closely than an average over the cycle.")
     sections.append(
         "## Slow flow against exact integration\n\n"
         "Largest envelope error (over `|x0|` for a single DOF, over `||y0||` for mode 1 of a chain) against the "
