@@ -264,7 +264,7 @@ class _ExactRun(_common.Run):
         if np.any(overshoot):
             j = int(np.flatnonzero(overshoot)[0])
             raise RuntimeError(
-                f"exact integration: joint '{self.original.joints[j].name}' exceeds its slip force by "
+                f"exact integration: joint '{self._element_name(j)}' exceeds its slip force by "
                 f"{-phi0[j]:.3g} at t = {t:.17g} (a slip event was missed; increase `samples_per_period`)"
             )
         at_limit = phi0 <= threshold
@@ -291,10 +291,17 @@ class _ExactRun(_common.Run):
                 break
             seen.add(key)
             pattern = new
-        names = [self.original.joints[j].name for j in np.flatnonzero(at_limit)]
+        names = [self._element_name(e) for e in np.flatnonzero(at_limit)]
         raise RuntimeError(
             f"exact integration: no consistent stick/slip pattern for joints {names} at t = {t:.17g}"
         )
+
+    def _element_name(self, e: int) -> str:
+        """The joint of element `e`, with the element's number when the joint has several (``"J[3]"``)."""
+        owner = int(self.joints.joint[e])
+        owned = np.flatnonzero(self.joints.joint == owner)
+        name = self.original.joints[owner].name
+        return name if owned.size == 1 else f"{name}[{int(np.searchsorted(owned, e))}]"
 
     def _signal_signs(self, t, x, v, pattern, sliders, condition):
         """Signs of the extremum signals (DOF and modal velocities) just after `t`."""
