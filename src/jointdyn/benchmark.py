@@ -384,8 +384,8 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
     counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3, "agreement": len(AGREEMENT_CASES),
               "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES), "backbone": benchmark_backbone.N_STEPS}
     rows = []
-    with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=not progress, file=sys.stderr,
-              leave=False) as bar:
+    with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=None if progress else True,
+              file=sys.stderr, leave=False) as bar:
         runners = {"single-dof": lambda: single_dof_rows(progress=bar.update),
                    "two-dof": lambda: two_dof_rows(progress=bar.update),
                    "truss": lambda: truss_rows(progress=bar.update),

@@ -93,7 +93,8 @@ def _figure_4(out: Path, sections: list, step):
         step()
     base = examples.single_dof(eps, b0=b0)
     forces = eps * b0 / np.geomspace(1.3, 20.0, 31)[::-1]
-    verification = optimize.verify(base, "J1", forces, t_end, "average-damping", progress=lambda done, total: step())
+    verification = optimize.verify(base, "J1", forces, t_end, "average-damping",
+                                   progress=lambda done, total: step() if done else None)
     figures.save(figures.figure_4(responses, verification), out / "figure_4.png")
     best_star_measured = eps * b0 / verification.best_measured
     ratio = optimize.optimize(base, "J1", "average-damping-ratio")
@@ -246,7 +247,8 @@ def reproduce(out: Path, progress: bool = False) -> Path:
     start = time.perf_counter()
     sections = []
     total = len(examples.FIGURE_2_EPS) + len(FIGURE_4_B0_STAR) + 31 + 6 + len(MODAL_CASES)
-    with tqdm(total=total, desc="reproduce", disable=not progress, file=sys.stderr, leave=False) as bar:
+    with tqdm(total=total, desc="reproduce", disable=None if progress else True, file=sys.stderr,
+              leave=False) as bar:
         _figure_2(out, sections, bar.update)
         _figure_3(out, sections)
         _figure_4(out, sections, bar.update)
@@ -305,7 +307,8 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
         + _table([(k + 1, f"{f:.4f}") for k, f in enumerate(frequencies)], ["stuck mode", "frequency [Hz]"])
         + "\n\n![modes](truss_modes.png)")
     steps = 6
-    with tqdm(total=steps, desc="truss demo", disable=not progress, file=sys.stderr, leave=False) as bar:
+    with tqdm(total=steps, desc="truss demo", disable=None if progress else True, file=sys.stderr,
+              leave=False) as bar:
         estimates, aa_times = {}, {}
         for variant in ("appendix", "physical"):
             method = AmplitudeAveraging(variant=variant, n_modes=TRUSS_MODES)

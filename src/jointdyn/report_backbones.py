@@ -288,7 +288,8 @@ def backbones_report(out: Path, progress: bool = False, reference: str = "stuck-
     sections = []
     cases = benchmark_backbone.slow_flow_cases()
     total = len(benchmark_backbone.BACKBONE_EPS) + 2 + 2 + 3 + len(cases) + benchmark_backbone.N_STEPS
-    with tqdm(total=total, desc="demo backbones", disable=not progress, file=sys.stderr, leave=False) as bar:
+    with tqdm(total=total, desc="demo backbones", disable=None if progress else True, file=sys.stderr,
+              leave=False) as bar:
         _single_dof(out, sections, bar.update)
         _two_dof(out, sections, bar.update)
         _iwan(out, sections, bar.update)
