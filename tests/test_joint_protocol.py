@@ -73,7 +73,7 @@ def as_force_law(model: Model, cls=ForceLawJoint) -> Model:
 
 
 # -- no code outside joints/ asks which joint type it has -----------------------------
-JOINT_CLASSES = {"JenkinsJoint", "MeasuredJoint"}
+JOINT_CLASSES = {"JenkinsJoint", "MeasuredJoint", "IwanJoint"}
 JOINT_ATTRIBUTES = {"x_crit", "stiffness", "slip_force", "normal_load", "friction_coefficient", "amplitude_range",
                     "amplitudes", "load_scale", "elements", "force", "linear_limit", "stuck_stiffness"}
 
