@@ -370,7 +370,8 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     return rows, data
 
 
-def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "speed"), progress=False) -> Path:
+def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"),
+        progress=False) -> Path:
     """Run the chosen benchmark sections, print the table and write ``benchmark.md`` into `out`."""
     import platform
     import sys
@@ -379,19 +380,20 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    from jointdyn import benchmark_speed
+    from jointdyn import benchmark_backbone, benchmark_speed
 
     counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3, "agreement": len(AGREEMENT_CASES),
-              "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES),
+              "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES), "backbone": benchmark_backbone.N_STEPS,
               "speed": sum(steps for _, steps in benchmark_speed.PARTS)}
     rows = []
-    with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=not progress, file=sys.stderr,
-              leave=False) as bar:
+    with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=None if progress else True,
+              file=sys.stderr, leave=False) as bar:
         runners = {"single-dof": lambda: single_dof_rows(progress=bar.update),
                    "two-dof": lambda: two_dof_rows(progress=bar.update),
                    "truss": lambda: truss_rows(progress=bar.update),
                    "agreement": lambda: agreement_rows(progress=bar.update),
                    "scaling": lambda: scaling_rows(out, progress=bar.update)[0],
+                   "backbone": lambda: benchmark_backbone.backbone_rows(progress=bar.update),
                    "speed": lambda: benchmark_speed.speed_rows(progress=bar.update)}
         for section in sections:
             new_rows = runners[section]()

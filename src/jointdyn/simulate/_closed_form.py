@@ -128,7 +128,10 @@ class _SingleDofRun:
         self.kd = joints.stiffness.tolist()
         self.mun = joints.slip_force.tolist()
         self.nj = len(self.kd)
-        self.names = [structure.joints[int(j)].name for j in joints.joint]
+        # element names in messages: the joint's, with the element's number when it has several ("J[3]")
+        owners = joints.joint.tolist()
+        self.names = [structure.joints[owner].name if owners.count(owner) == 1
+                      else f"{structure.joints[owner].name}[{owners[:e].count(owner)}]" for e, owner in enumerate(owners)]
         stuck = self.k + sum(b * b * kd for b, kd in zip(self.beta, self.kd))
         self.stuck_stiffness = stuck
         self.omega_ref = math.sqrt(stuck / self.m)
