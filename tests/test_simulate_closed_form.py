@@ -89,6 +89,16 @@ def test_modes_history_and_tracked_dofs_agree():
     np.testing.assert_array_equal(untracked.modal_extrema[1].values, fast.modal_extrema[1].values)
 
 
+def test_iwan_joint_of_many_elements_agrees():
+    from jointdyn.joints.iwan import IwanJoint
+
+    joint = IwanJoint("I", 1.0, 1.0, chi=-0.5, beta=0.5, sliders=12)
+    model = Model(Structure([[1.0]], [[0.5]], [[0.02]], (joint,), [[1.0]]), [3.0])
+    fast, general = simulate(model, 100.0), simulate(model, 100.0, method=GENERAL)
+    assert len(fast.events) > 100  # the elements stick and slip one after another
+    assert_same_run(fast, general, model, 100.0)
+
+
 @pytest.mark.parametrize("seed", range(24))
 def test_random_single_dof_systems_agree(seed):
     rng = np.random.default_rng(seed)
