@@ -530,3 +530,30 @@ def test_appendix_with_a_truncated_basis_converges_and_keeps_shapes():
     for mode in modes:
         overlap = np.max(np.abs(shapes.T @ model.structure.mass @ mode.shape))
         assert overlap == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("n_bays, n_modes", [(20, 10), (8, 6)])
+def test_warm_started_passes_converge_to_the_full_solves_modes(n_bays, n_modes):
+    """Warm-started passes (one inverse-iteration step per pass) give the modes of full solves, to the tolerance."""
+    from jointdyn.estimate import AmplitudeAveraging
+    from jointdyn.estimate.modal import _change
+    from jointdyn.truss import MemberSelection, TrussSpec, build_truss
+
+    spec = TrussSpec(n_bays=n_bays, jointed=MemberSelection(("longeron",), (0, 3)), tip_load=(60.0 * 20 / n_bays, 0.0))
+    model = build_truss(spec).model
+    warm = AmplitudeAveraging(variant="physical", n_modes=n_modes).estimate(model, 1.0)
+    full = AmplitudeAveraging(variant="physical", n_modes=n_modes, warm_start=False).estimate(model, 1.0)
+    for a, b in zip(warm.modes, full.modes):
+        assert a.omega == pytest.approx(b.omega, rel=1e-9)
+        assert a.zeta == pytest.approx(b.zeta, rel=1e-7)
+    # repeated pairs (equal frequencies) come in either order: compare the releases they carry as sets
+
+    def releases(result):
+        return np.sort([abs(mode.modal_initial_displacement) for mode in result.modes])
+
+    np.testing.assert_allclose(releases(warm), releases(full), rtol=1e-7, atol=1e-9)
+    shapes = [np.column_stack([mode.shape for mode in result.modes]) for result in (warm, full)]
+    values = np.array([mode.omega**2 for mode in full.modes])
+    assert _change(values, shapes[1], values, shapes[0], model.structure.mass, 3e-3) <= 1e-9
+    with pytest.raises(TypeError, match="warm_start"):
+        AmplitudeAveraging(warm_start=1)

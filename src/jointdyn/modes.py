@@ -83,6 +83,55 @@ def eigenmodes(stiffness: np.ndarray, mass: np.ndarray, n_modes: int | None = No
     return eigenvalues, fix_signs(shapes)
 
 
+def eigenmodes_near(stiffness: np.ndarray, mass: np.ndarray, guess: np.ndarray):
+    """The lowest eigenpairs of ``K u = lambda M u`` approximated from nearby shapes, or None.
+
+    One step of block inverse iteration with Rayleigh-Ritz: the Ritz pairs of
+    ``span(U, K^-1 M U)``, ``U`` = `guess`, M-orthonormalised by two passes of
+    Gram-Schmidt (the two blocks are nearly parallel once ``U`` is close:
+    forming their Gram matrix would lose the digits). Each Ritz vector's
+    error is that of `guess` times ``lambda_i / lambda_(c+1)``; the cost is
+    one Cholesky factorisation and a few products, against a full reduction
+    of ``K`` for :func:`eigenmodes`. For iterations whose stiffness changes
+    little between passes (the modal linearisation); the caller confirms
+    the converged result with :func:`eigenmodes`.
+
+    Parameters
+    ----------
+    stiffness, mass : ndarray, shape (n_dof, n_dof)
+        Symmetric positive definite stiffness and mass.
+    guess : ndarray, shape (n_dof, n_modes)
+        Mass-orthonormal shapes near the wanted ones.
+
+    Returns
+    -------
+    (eigenvalues, shapes) as :func:`eigenmodes`, or None if ``K`` is not
+    positive definite or the subspace lost rank.
+    """
+    linalg = _lazy.linalg()
+    count = guess.shape[1]
+    try:
+        factor = linalg.cho_factor(0.5 * (stiffness + stiffness.T))
+    except np.linalg.LinAlgError:
+        return None
+
+    def orthonormal(previous, block):
+        for _ in range(2):
+            for basis in previous:
+                block = block - basis @ (basis.T @ (mass @ block))
+        weights, vectors = np.linalg.eigh(block.T @ mass @ block)
+        keep = weights > 1e-14 * max(float(weights[-1]), np.finfo(float).tiny)
+        return block @ (vectors[:, keep] / np.sqrt(weights[keep]))
+
+    first = orthonormal([], guess)
+    second = orthonormal([first], linalg.cho_solve(factor, mass @ first))
+    basis = np.hstack([first, second])
+    if basis.shape[1] < count:
+        return None
+    ritz, rotation = np.linalg.eigh(basis.T @ stiffness @ basis)
+    return ritz[:count], fix_signs(basis @ rotation[:, :count])
+
+
 def stuck_modes(structure, n_modes: int | None = None):
     """:func:`eigenmodes` of the stuck structure ``(K_s, M)`` (every joint stuck).
 

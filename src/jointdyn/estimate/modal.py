@@ -80,8 +80,8 @@ from scipy import linalg
 from jointdyn import _validate
 from jointdyn.estimate import _single_dof
 from jointdyn.joints.base import b0_star
-from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, modal_structure,
-                            participation)
+from jointdyn.modes import (DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, eigenmodes_near,
+                            modal_structure, participation)
 from jointdyn.estimate.averaging import FREQUENCIES, linearize
 from jointdyn.results import DecayEstimate, LinearizedMode
 from jointdyn.structure import Structure
@@ -283,6 +283,15 @@ class ModalLinearization:
         None keeps all; ``"auto"`` (default) keeps all up to
         :data:`AUTO_ALL_MODES_LIMIT` DOF and the lowest :data:`AUTO_MODES`
         above.
+    warm_start : bool
+        ``"physical"`` variant, fewer modes than a third of the DOF: True
+        (default) refines the previous pass's modes by one block
+        inverse-iteration step with Rayleigh-Ritz
+        (:func:`~jointdyn.modes.eigenmodes_near`, a Cholesky factorisation
+        instead of a full eigen-solve per pass) and confirms the converged
+        modes by one full eigen-solve, which must pass the same `tolerance`
+        (otherwise the iteration goes on with full solves). False: a full
+        eigen-solve every pass.
 
     Notes
     -----
@@ -328,6 +337,7 @@ class ModalLinearization:
     max_iterations: int = 200
     frequency: str = "averaged"
     n_modes: int | str | None = "auto"
+    warm_start: bool = True
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -342,6 +352,8 @@ class ModalLinearization:
                              "variant groups repeated eigenvalues only)")
         object.__setattr__(self, "cluster_tolerance", cluster_tolerance)
         _validate.integer("max_iterations", self.max_iterations, 1)
+        if not isinstance(self.warm_start, bool):
+            raise TypeError(f"`warm_start` must be True or False, got {self.warm_start!r}")
         if self.frequency not in FREQUENCIES:
             raise ValueError(f"`frequency` must be one of {FREQUENCIES}, got {self.frequency!r}")
         if self.n_modes is not None and self.n_modes != "auto" and (
@@ -354,7 +366,7 @@ class ModalLinearization:
         """The modal options alone (what the modes depend on)."""
         return ModalLinearization(variant=self.variant, tolerance=self.tolerance,
                                   cluster_tolerance=self.cluster_tolerance, max_iterations=self.max_iterations,
-                                  frequency=self.frequency, n_modes=self.n_modes)
+                                  frequency=self.frequency, n_modes=self.n_modes, warm_start=self.warm_start)
 
     def mode_count(self, structure: Structure) -> int:
         """How many modes are kept for `structure` (-).
@@ -439,6 +451,9 @@ class ModalLinearization:
         eigenvalues, shapes = eigenmodes(k_o, mass, count)
         shapes = align_repeated(eigenvalues, shapes, mass, x0, cluster_tolerance)
         base_eigenvalues = eigenvalues
+        # physical variant: passes after the first refine the previous modes (eigenmodes_near) instead of
+        # a full eigen-solve; the converged modes are confirmed by one full solve
+        warm = self.warm_start and 3 * count < structure.n_dof
         change = np.inf
         for iteration in range(1, self.max_iterations + 1):
             if self.variant == "appendix":
@@ -453,9 +468,18 @@ class ModalLinearization:
                 change = _frequency_change(eigenvalues, new_eigenvalues)
             else:
                 k_joint = joint_stiffness(structure, shapes, x0, units)
-                new_eigenvalues, new_shapes = eigenmodes(k_o + (b.T * k_joint) @ b, mass, count)
+                stiffness = k_o + (b.T * k_joint) @ b
+                near = eigenmodes_near(stiffness, mass, shapes) if warm else None
+                new_eigenvalues, new_shapes = near if near is not None else eigenmodes(stiffness, mass, count)
                 new_shapes = align_repeated(new_eigenvalues, new_shapes, mass, x0, cluster_tolerance)
                 change = _change(eigenvalues, shapes, new_eigenvalues, new_shapes, mass, cluster_tolerance)
+                if near is not None and change <= self.tolerance:
+                    # converged with warm-started solves: the modes are those of one full solve of the last
+                    # K_(n), accepted if they are as close (else the iteration goes on with full solves)
+                    full_eigenvalues, full_shapes = eigenmodes(stiffness, mass, count)
+                    full_shapes = align_repeated(full_eigenvalues, full_shapes, mass, x0, cluster_tolerance)
+                    change = _change(eigenvalues, shapes, full_eigenvalues, full_shapes, mass, cluster_tolerance)
+                    new_eigenvalues, new_shapes, warm = full_eigenvalues, full_shapes, False
             eigenvalues, shapes = new_eigenvalues, new_shapes
             if change <= self.tolerance:
                 order = np.argsort(eigenvalues, kind="stable")
