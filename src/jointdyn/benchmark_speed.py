@@ -7,7 +7,8 @@ rounds), so that the ratios compare like with like on a shared machine:
 - *previous*: the implementation the fast paths replaced, kept callable as
   the reference they are tested against: ``Exact(kernel="general")`` (the
   n-DOF event machinery), ``RK4(batched=False)`` and
-  ``StuckModal(batched=False)`` (one step at a time);
+  ``StuckModal(batched=False)`` (one step at a time), and the modal
+  linearisation with a full eigen-solve per pass (``warm_start=False``);
 - *bound*: the same closed forms in plain Python floats without any of the
   round-off safeguards (:func:`closed_form_bound`, single DOF), the cost
   floor of an interpreted implementation;
@@ -391,9 +392,15 @@ def truss_rows(progress=None) -> list[Row]:
     t_end = 20 * period
     rows = []
     method = AmplitudeAveraging(variant="physical", n_modes=10)
-    times = interleaved_best({"aa": (lambda: method.estimate(model, t_end), 1)}, rounds=3)
-    rows.append(Row(case, "modal AA physical, 10 modes", times["aa"], "", "", f"<= {TARGETS['truss_aa'] * 1e3:g} ms",
-                    "yes" if times["aa"] <= TARGETS["truss_aa"] else "no"))
+    previous = AmplitudeAveraging(variant="physical", n_modes=10, warm_start=False)
+    times = interleaved_best({"aa": (lambda: method.estimate(model, t_end), 1),
+                              "previous": (lambda: previous.estimate(model, t_end), 1)}, rounds=3)
+    new, old = method.estimate(model, t_end), previous.estimate(model, t_end)
+    error = max(abs(a.omega - b.omega) / b.omega for a, b in zip(new.modes, old.modes))
+    rows.append(Row(case, f"modal AA physical, 10 modes ({new.modes[0].iterations} passes)", times["aa"],
+                    f"omega vs previous {error:.1e} (rel)", f"{times['previous'] / times['aa']:.1f}x faster than previous",
+                    f"<= {TARGETS['truss_aa'] * 1e3:g} ms", "yes" if times["aa"] <= TARGETS["truss_aa"] else "no"))
+    rows.append(Row(case, f"previous: warm_start=False ({old.modes[0].iterations} passes)", times["previous"], ""))
     if progress:
         progress()
     tip_dofs = np.flatnonzero(np.any(built.tip_matrix() != 0.0, axis=0))
