@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from jointdyn import cli, examples
-from jointdyn.simulate import RK4, Exact, StuckModal, _common, simulate
+from jointdyn.simulate import Exact, StuckModal, _common, simulate
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 SDF = EXAMPLES / "sdf_eps05.toml"

@@ -201,7 +201,7 @@ class _SingleDofRun:
         stuck = self.all_stuck
         if nj == 0:
             return stuck, _taylor_sign(*self._taylor(x, v, stuck, sliders), noise, ratio)
-        r0, r1, r2, r3 = terms = self._taylor(x, v, stuck, sliders)  # x^(k+1) tau^k / k!
+        r0, r1, r2, r3 = self._taylor(x, v, stuck, sliders)  # x^(k+1) tau^k / k!
         tau = self.tau_ref
         limit = []
         for j in range(nj):

@@ -342,7 +342,7 @@ class _RK4Run(_common.Run):
 
     def run(self, start_clock: float) -> TimeResponse:
         structure, joints, n = self.structure, self.joints, self.n
-        h, n_steps, t_end = self.h, self.n_steps, self.t_end
+        h, n_steps = self.h, self.n_steps
         x = np.array(self.model.initial_displacement, dtype=float)
         v = np.zeros(n)
         sliders = joints.release(x)
