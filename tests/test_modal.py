@@ -473,6 +473,7 @@ def test_estimate_runs_one_method_on_any_number_of_dof():
         ({"n_modes": 0}, "n_modes"),
         ({"frequency": "peak"}, "frequency"),
         ({"n_envelope": 1}, "n_envelope"),
+        ({"anderson_depth": -1}, "anderson_depth"),
     ],
 )
 def test_bad_options_name_the_field(options, field):
@@ -557,3 +558,26 @@ def test_warm_started_passes_converge_to_the_full_solves_modes(n_bays, n_modes):
     assert _change(values, shapes[1], values, shapes[0], model.structure.mass, 3e-3) <= 1e-9
     with pytest.raises(TypeError, match="warm_start"):
         AmplitudeAveraging(warm_start=1)
+
+
+def test_anderson_mixing_reaches_the_plain_iterations_fixed_point_in_fewer_passes():
+    """The mixed iteration has the plain one's fixed point (checked independently) and needs fewer passes."""
+    model = small_slipping_truss()
+    structure, x0 = model.structure, model.initial_displacement
+    plain = AmplitudeAveraging(variant="physical", n_modes=10, anderson_depth=0, warm_start=False)
+    mixed = AmplitudeAveraging(variant="physical", n_modes=10, anderson_depth=4, warm_start=False)
+    plain_values, _, plain_passes = plain.mode_shapes(structure, x0)
+    mixed_values, mixed_shapes, mixed_passes = mixed.mode_shapes(structure, x0)
+    assert mixed_passes < plain_passes
+    np.testing.assert_allclose(np.sqrt(mixed_values), np.sqrt(plain_values), rtol=1e-9)
+    # the mixed result is a fixed point of the unmixed map: kbar of its shapes rebuilds its frequencies
+    with np.errstate(divide="ignore"):
+        k_joint = independent_joint_stiffness(structure, mixed_shapes, x0)
+    b = structure.connections
+    values, _ = reference_modes(structure.stiffness + b.T @ np.diag(k_joint) @ b, structure.mass)
+    np.testing.assert_allclose(np.sqrt(values[:10]), np.sqrt(mixed_values), rtol=1e-9)
+    # the paper's two-DOF system: the same modes with and without mixing
+    paper, release = paper_structure(), np.array([1.0, -1.0])
+    results = [AmplitudeAveraging(variant="physical", anderson_depth=depth).mode_shapes(paper, release)[0]
+               for depth in (0, 4)]
+    np.testing.assert_allclose(results[1], results[0], rtol=1e-9)

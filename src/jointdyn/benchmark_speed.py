@@ -8,7 +8,8 @@ rounds), so that the ratios compare like with like on a shared machine:
   the reference they are tested against: ``Exact(kernel="general")`` (the
   n-DOF event machinery), ``RK4(batched=False)`` and
   ``StuckModal(batched=False)`` (one step at a time), and the modal
-  linearisation with a full eigen-solve per pass (``warm_start=False``);
+  linearisation with a full eigen-solve per pass and no Anderson mixing (``warm_start=False``,
+  ``anderson_depth=0``);
 - *bound*: the same closed forms in plain Python floats without any of the
   round-off safeguards (:func:`closed_form_bound`, single DOF), the cost
   floor of an interpreted implementation;
@@ -392,7 +393,7 @@ def truss_rows(progress=None) -> list[Row]:
     t_end = 20 * period
     rows = []
     method = AmplitudeAveraging(variant="physical", n_modes=10)
-    previous = AmplitudeAveraging(variant="physical", n_modes=10, warm_start=False)
+    previous = AmplitudeAveraging(variant="physical", n_modes=10, warm_start=False, anderson_depth=0)
     times = interleaved_best({"aa": (lambda: method.estimate(model, t_end), 1),
                               "previous": (lambda: previous.estimate(model, t_end), 1)}, rounds=3)
     new, old = method.estimate(model, t_end), previous.estimate(model, t_end)
@@ -400,7 +401,8 @@ def truss_rows(progress=None) -> list[Row]:
     rows.append(Row(case, f"modal AA physical, 10 modes ({new.modes[0].iterations} passes)", times["aa"],
                     f"omega vs previous {error:.1e} (rel)", f"{times['previous'] / times['aa']:.1f}x faster than previous",
                     f"<= {TARGETS['truss_aa'] * 1e3:g} ms", "yes" if times["aa"] <= TARGETS["truss_aa"] else "no"))
-    rows.append(Row(case, f"previous: warm_start=False ({old.modes[0].iterations} passes)", times["previous"], ""))
+    rows.append(Row(case, f"previous: plain passes, full solves ({old.modes[0].iterations} passes)",
+                    times["previous"], ""))
     if progress:
         progress()
     tip_dofs = np.flatnonzero(np.any(built.tip_matrix() != 0.0, axis=0))

@@ -110,12 +110,7 @@ class ModalIterationError(RuntimeError):
         self.change = change
 
 
-def _unit_structures(structure: Structure) -> list[_single_dof.SingleDof]:
-    """One unit single-DOF system per joint with connection factor 1 (stretch = coordinate)."""
-    return [_single_dof.SingleDof(1.0, 0.0, 0.0, ((joint, 1.0),)) for joint in structure.joints]
-
-
-def _modal_joint_stiffness(structure: Structure, phi: np.ndarray, y0: np.ndarray, units=None) -> np.ndarray:
+def _modal_joint_stiffness(structure: Structure, phi: np.ndarray, y0: np.ndarray) -> np.ndarray:
     """``kbar_j^(i)``: joint ``j``'s averaged stiffness as mode ``i``'s modal SDF sees it.
 
     The modal SDF of mode ``i`` averages over modal amplitudes
@@ -129,25 +124,28 @@ def _modal_joint_stiffness(structure: Structure, phi: np.ndarray, y0: np.ndarray
     ndarray, shape (n_joints, n_modes)
         Force/length; the stuck stiffness where ``phi_ij = 0``.
     """
-    units = _unit_structures(structure) if units is None else units
+    joints = structure.joints
     n_joints, n_modes = phi.shape
-    table = np.array([[joint.stuck_stiffness] * n_modes for joint in structure.joints], dtype=float).reshape(n_joints, n_modes)
+    table = np.array([[joint.stuck_stiffness] * n_modes for joint in joints], dtype=float).reshape(n_joints, n_modes)
+    limits = [joint.linear_limit for joint in joints]
     for i in range(n_modes):
         active = np.flatnonzero(phi[:, i])
-        if active.size == 0:
-            continue
-        factors = np.abs(phi[active, i])
-        lower = min(structure.joints[j].linear_limit / f for j, f in zip(active, factors))
+        if active.size == 0 or y0[i] == 0.0:
+            continue  # not stretched: stuck
+        factors = np.abs(phi[active, i]).tolist()
+        active = active.tolist()
+        lower = min(limits[j] / f for j, f in zip(active, factors))
         amplitude = abs(float(y0[i]))
         for j, f in zip(active, factors):
-            if amplitude <= lower:
-                table[j, i] = units[j].joint_terms(f * amplitude)[0]
+            if amplitude <= lower:  # below every slip onset of the mode: the instantaneous value
+                stretch = f * amplitude
+                table[j, i] = joints[j].fourier_coefficients(stretch)[0] / stretch
             else:
-                table[j, i] = units[j].mean_joint_terms(f * lower, f * amplitude)[0]
+                table[j, i] = joints[j].mean_coefficients(f * lower, f * amplitude)[0]
     return table
 
 
-def joint_stiffness(structure: Structure, shapes: np.ndarray, initial_displacement, units=None) -> np.ndarray:
+def joint_stiffness(structure: Structure, shapes: np.ndarray, initial_displacement) -> np.ndarray:
     """Averaged stiffness of each joint for the ``"physical"`` variant (force/length).
 
     Parameters
@@ -188,12 +186,58 @@ def joint_stiffness(structure: Structure, shapes: np.ndarray, initial_displaceme
     x0 = np.asarray(initial_displacement, dtype=float)
     phi = participation(structure, shapes)
     y0 = shapes.T @ structure.mass @ x0
-    table = _modal_joint_stiffness(structure, phi, y0, units)
+    table = _modal_joint_stiffness(structure, phi, y0)
     weights = (phi * y0[None, :]) ** 2
     total = weights.sum(axis=1)
     stuck = np.array([joint.stuck_stiffness for joint in structure.joints], dtype=float)
     combined = np.divide((weights * table).sum(axis=1), total, out=stuck.copy(), where=total > 0.0)
     return combined
+
+
+class _AndersonMixing:
+    """Anderson mixing (type II) of the fixed-point iteration ``kbar -> G(kbar)`` of the physical variant.
+
+    Pass ``n`` has built ``K_(n)`` from ``x_n`` and its modes give
+    ``g_n = G(x_n)``. With the residuals ``f_i = g_i - x_i`` of the last
+    ``m + 1`` passes (``m`` = `depth`), the next input is::
+
+        x_(n+1) = g_n - sum_i gamma_i (g_(i+1) - g_i),
+        gamma = argmin | f_n - sum_i gamma_i (f_(i+1) - f_i) |
+
+    (least squares), which is the plain step ``x_(n+1) = g_n`` for
+    ``m = 0`` or on the first pass. A fixed point of ``G`` is a fixed point
+    of the mixed iteration, so the converged modes are the same; the
+    stopping rule (the change of the modes in one pass) is unchanged.
+    Safeguards: each mixed stiffness stays between 0 and the larger of
+    the joint's stuck stiffness and the largest ``g`` seen, and the history
+    is dropped (a plain step is taken) when the residual more than doubles,
+    where the map is not smooth (a joint crossing its slip onset).
+    """
+
+    def __init__(self, depth: int, start: np.ndarray, stuck: np.ndarray):
+        self.depth = depth
+        self.inputs = [np.array(start, dtype=float)]
+        self.outputs = []
+        self.upper = np.array(stuck, dtype=float)
+
+    def next(self, output: np.ndarray) -> np.ndarray:
+        """The input of the next pass, given ``g = G(x)`` of the input `x` this object returned last."""
+        output = np.array(output, dtype=float)
+        self.upper = np.maximum(self.upper, output)
+        self.outputs.append(output)
+        residuals = [g - x for x, g in zip(self.inputs, self.outputs)]
+        if len(residuals) > 1 and np.linalg.norm(residuals[-1]) > 2.0 * np.linalg.norm(residuals[-2]):
+            self.inputs, self.outputs, residuals = self.inputs[-1:], self.outputs[-1:], residuals[-1:]
+        self.inputs, self.outputs = self.inputs[-self.depth - 1:], self.outputs[-self.depth - 1:]
+        residuals = residuals[-self.depth - 1:]
+        mixed = output
+        if self.depth and len(residuals) > 1:
+            d_residual = np.diff(np.array(residuals), axis=0).T
+            d_output = np.diff(np.array(self.outputs), axis=0).T
+            gamma = np.linalg.lstsq(d_residual, residuals[-1], rcond=None)[0]
+            mixed = np.clip(output - d_output @ gamma, 0.0, self.upper)
+        self.inputs.append(mixed)
+        return mixed
 
 
 def _frequency_change(old_values, new_values) -> float:
@@ -230,7 +274,8 @@ def _change(old_values, old_shapes, new_values, new_shapes, mass, tolerance: flo
         old, new = old_shapes[:, start:stop], new_shapes[:, start:stop]
         residual = new - old @ (old.T @ mass_new[:, start:stop])
         gram = residual.T @ mass @ residual
-        shape = max(shape, float(np.sqrt(max(linalg.eigvalsh(gram)[-1], 0.0))))
+        largest = gram[0, 0] if stop - start == 1 else linalg.eigvalsh(gram)[-1]
+        shape = max(shape, float(np.sqrt(max(largest, 0.0))))
     return float(max(frequency, shape))
 
 
@@ -292,6 +337,12 @@ class ModalLinearization:
         modes by one full eigen-solve, which must pass the same `tolerance`
         (otherwise the iteration goes on with full solves). False: a full
         eigen-solve every pass.
+    anderson_depth : int
+        ``"physical"`` variant: the joint stiffnesses of each pass are
+        Anderson-mixed from the last ``anderson_depth + 1`` passes (the
+        fixed point is the same; it is reached in fewer passes: 46 -> 16
+        on the built-in truss with 10 modes); 0 is the plain fixed-point
+        iteration. >= 0. See :class:`_AndersonMixing`.
 
     Notes
     -----
@@ -338,6 +389,7 @@ class ModalLinearization:
     frequency: str = "averaged"
     n_modes: int | str | None = "auto"
     warm_start: bool = True
+    anderson_depth: int = 4
 
     def __post_init__(self):
         if self.variant not in VARIANTS:
@@ -352,6 +404,7 @@ class ModalLinearization:
                              "variant groups repeated eigenvalues only)")
         object.__setattr__(self, "cluster_tolerance", cluster_tolerance)
         _validate.integer("max_iterations", self.max_iterations, 1)
+        _validate.integer("anderson_depth", self.anderson_depth, 0)
         if not isinstance(self.warm_start, bool):
             raise TypeError(f"`warm_start` must be True or False, got {self.warm_start!r}")
         if self.frequency not in FREQUENCIES:
@@ -366,7 +419,8 @@ class ModalLinearization:
         """The modal options alone (what the modes depend on)."""
         return ModalLinearization(variant=self.variant, tolerance=self.tolerance,
                                   cluster_tolerance=self.cluster_tolerance, max_iterations=self.max_iterations,
-                                  frequency=self.frequency, n_modes=self.n_modes, warm_start=self.warm_start)
+                                  frequency=self.frequency, n_modes=self.n_modes, warm_start=self.warm_start,
+                                  anderson_depth=self.anderson_depth)
 
     def mode_count(self, structure: Structure) -> int:
         """How many modes are kept for `structure` (-).
@@ -446,7 +500,6 @@ class ModalLinearization:
         count = self.mode_count(structure)
         x0 = np.asarray(initial_displacement, dtype=float)
         mass, k_o, b = structure.mass, structure.stiffness, structure.connections
-        units = _unit_structures(structure)
         cluster_tolerance = self.cluster_tolerance if self.variant == "physical" else DEGENERACY_TOLERANCE
         eigenvalues, shapes = eigenmodes(k_o, mass, count)
         shapes = align_repeated(eigenvalues, shapes, mass, x0, cluster_tolerance)
@@ -454,6 +507,8 @@ class ModalLinearization:
         # physical variant: passes after the first refine the previous modes (eigenmodes_near) instead of
         # a full eigen-solve; the converged modes are confirmed by one full solve
         warm = self.warm_start and 3 * count < structure.n_dof
+        stuck = np.array([joint.stuck_stiffness for joint in structure.joints], dtype=float)
+        mixing = _AndersonMixing(self.anderson_depth, np.zeros(structure.n_joints), stuck)  # K_(0) = K_o
         change = np.inf
         for iteration in range(1, self.max_iterations + 1):
             if self.variant == "appendix":
@@ -463,11 +518,11 @@ class ModalLinearization:
                 # and, where two shifted eigenvalues nearly coincide, mix their shapes at random.
                 phi = participation(structure, shapes)
                 y0 = shapes.T @ mass @ x0
-                k_q = np.sum(phi**2 * _modal_joint_stiffness(structure, phi, y0, units), axis=0)
+                k_q = np.sum(phi**2 * _modal_joint_stiffness(structure, phi, y0), axis=0)
                 new_eigenvalues, new_shapes = base_eigenvalues + k_q, shapes
                 change = _frequency_change(eigenvalues, new_eigenvalues)
             else:
-                k_joint = joint_stiffness(structure, shapes, x0, units)
+                k_joint = mixing.next(joint_stiffness(structure, shapes, x0))
                 stiffness = k_o + (b.T * k_joint) @ b
                 near = eigenmodes_near(stiffness, mass, shapes) if warm else None
                 new_eigenvalues, new_shapes = near if near is not None else eigenmodes(stiffness, mass, count)
