@@ -8,7 +8,7 @@ coordinate ``x``); for a multi-DOF model the modal SDF of the mode
 factors ``phi_ij``, coordinate ``y_i``). ``a0`` is the release amplitude in
 that coordinate, ``a_lin = min_j linear_limit_j / |beta_j|`` the amplitude
 below which every joint is stuck, and, from the joints' describing functions
-at stretch ``|beta_j| a``,
+at stretch ``|beta_j| a``::
 
     K(a) = sum_j beta_j^2 F_c,j / (|beta_j| a)        (joint stiffness)
     D(a) = sum_j beta_j^2 (-F_s,j) / (|beta_j| a)     (dissipation; friction damping = D / omega)
