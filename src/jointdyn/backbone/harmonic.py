@@ -35,7 +35,7 @@ import numpy as np
 
 
 class HarmonicBasis:
-    """The real Fourier basis of harmonics ``0 .. H`` (or the odd ones).
+    """The real Fourier basis of harmonics ``0`` to ``H`` (or the odd ones).
 
     Parameters
     ----------
