@@ -228,7 +228,7 @@ class StuckModal(Integrator):
 # phi functions
 # --------------------------------------------------------------------------
 def phi_functions(z, order: int) -> np.ndarray:
-    """``phi_0(z) .. phi_order(z)``, shape ``(order + 1,) + z.shape`` (complex).
+    """``phi_0(z)`` to ``phi_order(z)``, shape ``(order + 1,) + z.shape`` (complex).
 
     ``phi_0(z) = exp(z)``, ``phi_k(z) = sum_j z^j / (j + k)!``, so that
     ``tau^k phi_k(lambda tau) = integral_0^tau e^(lambda (tau - s)) s^(k-1) / (k-1)! ds``.
