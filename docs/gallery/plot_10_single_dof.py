@@ -39,6 +39,8 @@ for ax, eps in zip(axes.ravel(), examples.FIGURE_2_EPS):
     ax.set_title(f"eps = {eps:g}")
     ax.set_ylabel("x / x_crit")
 axes[0, 0].legend(fontsize=7, loc="upper right")
+for ax in axes[0]:
+    ax.set_xlabel("")
 fig.suptitle("Free decay from B0* = 5: exact (line), Half-Cycle and Amplitude Averaging")
 plt.show()
 
