@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy import integrate, linalg
 
-from jointdyn import examples
+from jointdyn import benchmark_backbone, examples
 from jointdyn.backbone import EPMC, METHODS, QSMA, DescribingFunction, aft, backbone, continuation
 from jointdyn.backbone.harmonic import HarmonicBasis, linear_matrix
 from jointdyn.joints.base import JenkinsElements
@@ -234,7 +234,7 @@ def test_describing_function_route_is_the_closed_form(eps):
     result = backbone(examples.single_dof(eps), amplitudes=AMPLITUDES)
     omega, zeta, energy = jenkins_closed_form(eps, AMPLITUDES)
     np.testing.assert_allclose(result.omega, omega, rtol=1e-13)
-    np.testing.assert_allclose(result.zeta, zeta, rtol=1e-12)
+    np.testing.assert_allclose(result.zeta, zeta, rtol=1e-11)  # the complex variant solves for zeta (Newton)
     np.testing.assert_allclose(result.dissipated_energy, energy, rtol=1e-12)
 
 
@@ -261,14 +261,87 @@ def test_epmc_at_one_harmonic_on_a_symmetric_two_dof_equals_the_describing_funct
     np.testing.assert_allclose(epmc.zeta, df.zeta, rtol=1e-9)
 
 
-def test_epmc_at_one_harmonic_on_the_paper_two_dof_differs_by_the_complex_mode_only():
-    """Non-proportional (friction) damping makes the EPMC's one-harmonic mode complex: a small, bounded difference."""
-    model = examples.two_dof(0.1, (0.0, 4.0))
-    for mode in (1, 2):
-        df = backbone(model, mode=mode)
-        epmc = backbone(model, method=EPMC(harmonics=1, check=False), mode=mode)
-        assert np.max(np.abs(epmc.omega / df.omega - 1)) < 1e-3
-        assert np.max(np.abs(epmc.zeta / df.zeta - 1)) < 5e-3
+@pytest.mark.parametrize("case, modes", [("paper two DOF", (1, 2)), ("four DOF", (1, 2, 3, 4))])
+def test_complex_describing_function_equals_the_epmc_at_one_harmonic(case, modes):
+    """Non-proportional damping (friction at the joints, local dashpots) makes the mode complex; both solve it."""
+    if case == "paper two DOF":
+        model, amplitudes = examples.two_dof(0.1, (0.0, 4.0)), np.geomspace(0.05, 50.0, 41)
+    else:
+        model, amplitudes = benchmark_backbone.nonproportional_four_dof(), np.geomspace(0.02, 50.0, 41)
+    for mode in modes:
+        df = backbone(model, mode=mode, amplitudes=amplitudes)
+        epmc = backbone(model, method=EPMC(harmonics=1, check=False), mode=mode, amplitudes=amplitudes)
+        assert df.details["variant"] == "complex"
+        np.testing.assert_allclose(df.omega, epmc.omega, rtol=1e-11)
+        np.testing.assert_allclose(df.zeta, epmc.zeta, rtol=1e-9)
+        np.testing.assert_allclose(df.dissipated_energy, epmc.dissipated_energy, rtol=1e-9)
+        np.testing.assert_allclose(df.viscous_energy, epmc.viscous_energy, rtol=1e-9)
+        np.testing.assert_allclose(df.first_harmonic, epmc.first_harmonic, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(df.extremum_shape, epmc.extremum_shape, rtol=1e-8, atol=1e-11)
+        # the energy balance: what the joints and the dashpots dissipate is what zeta says
+        np.testing.assert_allclose(df.dissipated_energy, 2 * np.pi * df.zeta * df.omega**2 * amplitudes**2,
+                                   rtol=1e-9)
+        real = backbone(model, method=DescribingFunction(variant="real"), mode=mode, amplitudes=amplitudes)
+        d_omega = np.max(np.abs(real.omega / df.omega - 1))
+        assert 1e-6 < d_omega < 1e-2  # second order in the damping, not zero
+        assert real.label == "describing-function (real mode)" and df.label == "describing-function"
+
+
+@pytest.mark.parametrize("model", [examples.single_dof(0.5), benchmark_backbone.symmetric_two_dof()])
+def test_the_variants_agree_where_the_mode_stays_real(model):
+    mode = model.n_dof if isinstance(model, Structure) else 1
+    amplitudes = np.geomspace(0.05, 20.0, 25)
+    complex_mode = backbone(model, mode=mode, amplitudes=amplitudes)
+    real_mode = backbone(model, method=DescribingFunction(variant="real"), mode=mode, amplitudes=amplitudes)
+    np.testing.assert_allclose(complex_mode.omega, real_mode.omega, rtol=1e-12)
+    np.testing.assert_allclose(complex_mode.zeta, real_mode.zeta, rtol=1e-10)
+    np.testing.assert_allclose(complex_mode.extremum_shape, real_mode.extremum_shape, rtol=1e-10, atol=1e-13)
+
+
+def test_complex_mode_of_a_linear_model_against_its_characteristic_equation():
+    """No slip: ``det(K - omega^2 M + i omega (C - 2 zeta omega M)) = 0`` solved for ``(omega, zeta)`` directly."""
+    from scipy import optimize
+
+    mass = np.diag([1.0, 2.0, 1.5])
+    stiffness = np.array([[3.0, -1.0, 0.0], [-1.0, 2.5, -1.2], [0.0, -1.2, 1.8]])
+    damping = np.zeros((3, 3))
+    damping[0, 0], damping[2, 2] = 0.08, 0.01  # local dashpots
+    structure = Structure(mass, stiffness, damping, (JenkinsJoint("J", 0.3, 1e6),), np.array([[0.0, 1.0, -1.0]]))
+    values, _ = linalg.eigh(structure.stuck_stiffness(), mass)
+    for mode in (1, 2, 3):
+        result = backbone(structure, mode=mode, amplitudes=[0.5, 2.0])
+
+        def characteristic(x):
+            omega, zeta = x
+            value = np.linalg.det(structure.stuck_stiffness() - omega**2 * mass
+                                  + 1j * omega * (damping - 2 * zeta * omega * mass))
+            return [value.real, value.imag]
+
+        solution = optimize.root(characteristic, [math.sqrt(values[mode - 1]), 0.01], method="lm",
+                                 options={"xtol": 1e-15, "ftol": 1e-15})
+        omega, zeta = solution.x
+        np.testing.assert_allclose(result.omega, omega, rtol=1e-10)
+        np.testing.assert_allclose(result.zeta, zeta, rtol=1e-8)
+
+
+def test_complex_mode_of_a_repeated_pair_follows_the_release():
+    """A mass in a plane with two Jenkins joints at +-45 degrees: the stuck pair is repeated, and the complex
+    balance has a family of whirling solutions; released along x the route gives the planar mode, which is
+    the single DOF with the joint seen through its direction cosine (slip force sqrt(2) times)."""
+    k, kd, slip, c = 1.0, 0.6, 0.2, 0.03
+    b = np.array([[1.0, 1.0], [1.0, -1.0]]) / math.sqrt(2.0)
+    joints = (JenkinsJoint("A", kd, slip), JenkinsJoint("B", kd, slip))
+    structure = Structure(np.eye(2), k * np.eye(2), c * np.eye(2), joints, b)
+    amplitudes = np.geomspace(0.1, 30.0, 31)
+    from jointdyn.structure import Model
+
+    result = backbone(Model(structure, [1.0, 0.0]), amplitudes=amplitudes)
+    single = backbone(Structure.single_dof(1.0, k, c, JenkinsJoint("J", kd, math.sqrt(2.0) * slip)),
+                      amplitudes=amplitudes)
+    np.testing.assert_allclose(result.omega, single.omega, rtol=1e-11)
+    np.testing.assert_allclose(result.zeta, single.zeta, rtol=1e-9)
+    np.testing.assert_allclose(np.abs(result.extremum_shape[0]), 1.0, rtol=1e-11)
+    np.testing.assert_allclose(result.extremum_shape[1], 0.0, atol=1e-11)
 
 
 def fixed_point_backbone(structure, mode, amplitude, iterations=400):
@@ -294,7 +367,7 @@ def test_describing_function_route_against_the_fixed_point_iteration(mode):
     model = examples.chain()
     structure = model.structure
     amplitudes = np.array([0.3, 1.0, 3.0])
-    result = backbone(model, mode=mode, amplitudes=amplitudes)
+    result = backbone(model, method=DescribingFunction(variant="real"), mode=mode, amplitudes=amplitudes)
     for i, a in enumerate(amplitudes):
         omega, u = fixed_point_backbone(structure, mode, a)
         assert result.omega[i] == pytest.approx(omega, rel=1e-10)
@@ -468,17 +541,23 @@ def test_backbone_api_defaults_results_and_validation(tmp_path):
         backbone("model.toml")
     with pytest.raises(ValueError, match="aft"):
         EPMC(aft="fast")
+    with pytest.raises(ValueError, match="variant"):
+        DescribingFunction(variant="imaginary")
+    with pytest.raises(TypeError, match="variant"):
+        DescribingFunction(variant=1)
     with pytest.raises(ValueError, match="damping"):
         QSMA(damping="viscous")
 
 
-def test_describing_function_sparse_jacobian_path_agrees_with_the_dense_one(monkeypatch):
+@pytest.mark.parametrize("variant", ["complex", "real"])
+def test_describing_function_sparse_jacobian_path_agrees_with_the_dense_one(monkeypatch, variant):
     from jointdyn.backbone import describing_function
 
     model = examples.chain()
     amplitudes = np.geomspace(0.1, 10.0, 9)
-    dense = backbone(model, amplitudes=amplitudes)
+    method = DescribingFunction(variant=variant)
+    dense = backbone(model, method=method, amplitudes=amplitudes)
     monkeypatch.setattr(describing_function, "SPARSE_DOF", 1)
-    sparse = backbone(model, amplitudes=amplitudes)
+    sparse = backbone(model, method=method, amplitudes=amplitudes)
     np.testing.assert_allclose(sparse.omega, dense.omega, rtol=1e-12)
     np.testing.assert_allclose(sparse.zeta, dense.zeta, rtol=1e-10)

@@ -71,6 +71,34 @@ def symmetric_two_dof() -> Structure:
                      (JenkinsJoint("J1", 0.5, 0.2),), np.array([[1.0, -1.0]]), name="symmetric two DOF")
 
 
+def nonproportional_four_dof() -> Structure:
+    """A four-DOF chain with unequal masses, local dashpots and three Jenkins joints: non-proportional damping.
+
+    Masses 1, 1.5, 0.8, 1.2; springs 1 (ground-1), 0.8 (1-2), 1.2 (2-3), 0.6 (3-4); dashpots 0.05 from
+    mass 2 to ground and 0.02 between masses 3 and 4; joints between masses 1 and 2 (``k_d = 0.5``,
+    slip force 0.1), between masses 2 and 3 (0.4, 0.3) and from mass 4 to ground (0.3, 0.15). Neither
+    the viscous nor the friction damping is proportional to the mass, so the modes are complex at every
+    amplitude.
+    """
+    mass = np.diag([1.0, 1.5, 0.8, 1.2])
+    stiffness = np.zeros((4, 4))
+    damping = np.zeros((4, 4))
+    rows = {"ground-1": [1.0, 0, 0, 0], "1-2": [-1.0, 1.0, 0, 0], "2-3": [0, -1.0, 1.0, 0],
+            "3-4": [0, 0, -1.0, 1.0], "ground-2": [0, 1.0, 0, 0], "ground-4": [0, 0, 0, 1.0]}
+    for key, value in (("ground-1", 1.0), ("1-2", 0.8), ("2-3", 1.2), ("3-4", 0.6)):
+        stiffness += value * np.outer(rows[key], rows[key])
+    for key, value in (("ground-2", 0.05), ("3-4", 0.02)):
+        damping += value * np.outer(rows[key], rows[key])
+    joints = (JenkinsJoint("J12", 0.5, 0.1), JenkinsJoint("J23", 0.4, 0.3), JenkinsJoint("J4", 0.3, 0.15))
+    connections = np.array([rows["1-2"], rows["2-3"], rows["ground-4"]])
+    return Structure(mass, stiffness, damping, joints, connections, ("x1", "x2", "x3", "x4"),
+                     name="four DOF, non-proportional damping, three joints")
+
+
+#: The grid of :func:`nonproportional_four_dof` (joints first slip near a = 0.2-0.5).
+FOUR_DOF_AMPLITUDES = np.geomspace(0.02, 50.0, 121)
+
+
 def route_agreement(model, mode: int, amplitudes, harmonics: int = 7) -> dict:
     """The three routes on one mode: backbones and their differences from the describing function.
 

@@ -8,7 +8,7 @@ import numbers
 import numpy as np
 
 from jointdyn import _validate
-from jointdyn.modes import align_repeated, eigenmodes, participation
+from jointdyn.modes import DEGENERACY_TOLERANCE, align_repeated, clusters, eigenmodes, participation
 from jointdyn.structure import Model, Structure
 
 #: Points of the default amplitude grid (:func:`default_amplitudes`).
@@ -50,6 +50,18 @@ def stuck_mode(structure: Structure, mode: int, release=None, stiffness=None) ->
     stiffness : ndarray or None
         The stuck stiffness to use (default ``structure.stuck_stiffness()``).
     """
+    omega2, shape, _ = stuck_cluster(structure, mode, release, stiffness)
+    return omega2, shape
+
+
+def stuck_cluster(structure: Structure, mode: int, release=None, stiffness=None):
+    """``(omega^2, shape, partners)``: :func:`stuck_mode` and the other shapes of its repeated-frequency cluster.
+
+    `partners` has shape ``(n_dof, m)`` (``m = 0`` for a simple frequency),
+    mass-normalised and aligned like `shape` (so a release does not excite
+    them); clusters as in :func:`jointdyn.modes.clusters` with
+    :data:`~jointdyn.modes.DEGENERACY_TOLERANCE`.
+    """
     stiffness = structure.stuck_stiffness() if stiffness is None else stiffness
     values, shapes = eigenmodes(stiffness, structure.mass, min(structure.n_dof, mode + 8))
     if release is not None:
@@ -58,7 +70,11 @@ def stuck_mode(structure: Structure, mode: int, release=None, stiffness=None) ->
     if values[0] <= 1e-12 * scale:
         raise ValueError("the structure with its joints stuck must have no rigid-body mode to have backbones "
                          "(stuck stiffness singular)")
-    return float(values[mode - 1]), shapes[:, mode - 1].copy()
+    others = []
+    for start, stop in clusters(values, DEGENERACY_TOLERANCE):
+        if start <= mode - 1 < stop:
+            others = [k for k in range(start, stop) if k != mode - 1]
+    return float(values[mode - 1]), shapes[:, mode - 1].copy(), shapes[:, others].copy()
 
 
 def slip_amplitude(structure: Structure, shape: np.ndarray) -> float:

@@ -185,17 +185,20 @@ class EPMC:
         omega = np.empty(n_points)
         zeta = np.empty(n_points)
         energy = np.empty(n_points)
+        viscous = np.empty(n_points)
         first = np.empty((structure.n_dof, n_points))
         extremum = np.empty((structure.n_dof, n_points))
         for i, (prob, z) in enumerate(results):
             a = float(amplitudes[i])
             omega[i], zeta[i] = prob.frequency_damping(z)
             energy[i] = prob.dissipated_energy(z, a)
+            viscous[i] = prob.viscous_energy(z, a)
             first[:, i] = a * prob.first_harmonic(z)
             extremum[:, i] = prob.extremum(z)
         return Backbone(method=self.name, mode=mode, harmonics=int(used.max()), amplitude=amplitudes, omega=omega,
                         zeta=zeta, dissipated_energy=energy, first_harmonic=first, extremum_shape=extremum,
-                        dof_names=structure.dof_names, harmonics_used=used, convergence=convergence,
+                        dof_names=structure.dof_names, viscous_energy=viscous, harmonics_used=used,
+                        convergence=convergence,
                         details={"aft": self.aft, "odd_harmonics": self.odd,
                                  "harmonics": "auto" if auto else int(harmonics)},
                         iterations=iterations, wall_time_s=time.perf_counter() - start_time)
@@ -225,6 +228,7 @@ class _Problem:
         self.n_dof = n = structure.n_dof
         self.size = basis.n * n
         self.mass = structure.mass
+        self.damping = structure.damping
         velocity = velocity_operator(basis)
         square = np.diag(basis.orders.astype(float) ** 2)
         self.static = np.kron(np.eye(basis.n), structure.stiffness)
@@ -318,6 +322,12 @@ class _Problem:
         kinetic = np.einsum("i,id,de,ie->", self.powers, shape, self.mass, shape)
         omega, xi = float(z[self.size]), float(z[self.size + 1])
         return math.pi * xi * omega * amplitude**2 * float(kinetic)
+
+    def viscous_energy(self, z: np.ndarray, amplitude: float) -> float:
+        """The viscous damping's work per cycle, ``pi omega a^2 sum_p p^2 (psi_cp^T C psi_cp + psi_sp^T C psi_sp)``."""
+        shape = z[:self.size].reshape(self.basis.n, self.n_dof)
+        work = np.einsum("i,id,de,ie->", self.powers, shape, self.damping, shape)
+        return math.pi * float(z[self.size]) * amplitude**2 * float(work)
 
     def first_harmonic(self, z: np.ndarray) -> np.ndarray:
         """Per DOF, the amplitude of the first harmonic per unit modal amplitude."""

@@ -99,6 +99,7 @@ class QSMA:
         n_points = amplitudes.size
         omega = np.empty(n_points)
         energy = np.empty(n_points)
+        viscous_energy = np.empty(n_points)
         masing = np.empty(n_points)
         loop_energy = np.full(n_points, np.nan)
         closure = np.zeros(n_points)
@@ -131,7 +132,8 @@ class QSMA:
                 dissipated = loop.friction_work
                 loop_energy[i] = dissipated
             omega[i] = math.sqrt(max(omega2, 0.0))
-            energy[i] = dissipated + math.pi * omega[i] * q**2 * viscous
+            viscous_energy[i] = math.pi * omega[i] * q**2 * viscous
+            energy[i] = dissipated + viscous_energy[i]
         zeta = energy / (2.0 * math.pi * omega**2 * amplitudes**2)
         details = {"masing_dissipation": masing.tolist(), "stuck_omega": math.sqrt(path.omega2)}
         if self.damping == "loop":
@@ -139,8 +141,8 @@ class QSMA:
                             "loop_closure": closure.tolist()})
         return Backbone(method=self.name, mode=mode, harmonics=None, amplitude=amplitudes, omega=omega, zeta=zeta,
                         dissipated_energy=energy, first_harmonic=np.abs(shapes) * amplitudes,
-                        extremum_shape=shapes, dof_names=structure.dof_names, damping_model=self.damping,
-                        details=details, iterations=path.events, wall_time_s=time.perf_counter() - start_time)
+                        extremum_shape=shapes, dof_names=structure.dof_names, viscous_energy=viscous_energy,
+                        damping_model=self.damping, details=details, iterations=path.events, wall_time_s=time.perf_counter() - start_time)
 
 
 class _State:

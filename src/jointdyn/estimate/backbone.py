@@ -103,8 +103,13 @@ class BackboneEstimate:
 
     @property
     def route_name(self) -> str:
-        """The route's name (``"describing-function"``, ``"epmc"``, ``"qsma"``)."""
-        return self.route if isinstance(self.route, str) else self.route.name
+        """The route's name (``"describing-function"``, ``"epmc"``, ``"qsma"``; ``"describing-function, real mode"``
+        for that route's ``variant="real"``)."""
+        if isinstance(self.route, str):
+            return self.route
+        if getattr(self.route, "variant", None) == "real":
+            return f"{self.route.name}, real mode"
+        return self.route.name
 
     def estimate(self, model: Model, t_end: float) -> DecayEstimate:
         """Predicted extrema and envelope up to `t_end` (time), one row per DOF (single DOF) or mode."""

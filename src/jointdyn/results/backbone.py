@@ -28,7 +28,8 @@ class Backbone:
       ``zeta = E_d / (2 pi omega^2 a^2)``, the energy dissipated per cycle
       over ``4 pi`` times the peak kinetic energy of the mode.
     - ``dissipated_energy`` ``E_d``: energy dissipated per cycle by the
-      joints and the viscous damping (energy).
+      joints and the viscous damping (energy); ``viscous_energy`` the
+      viscous damping's share of it.
 
     Attributes
     ----------
@@ -57,6 +58,9 @@ class Backbone:
         single-harmonic motion vanishes), ``x(0) / a`` (length per unit
         amplitude): what a slow-flow transient reads its extrema from.
     dof_names : tuple of str
+    viscous_energy : ndarray, shape (n_points,) or None
+        The viscous damping's share of ``dissipated_energy`` (energy), the
+        rest is the joints'; None if the route did not separate them.
     harmonics_used : ndarray of int, shape (n_points,) or None
         Highest harmonic at each point (EPMC).
     convergence : dict or None
@@ -87,6 +91,7 @@ class Backbone:
     first_harmonic: np.ndarray
     extremum_shape: np.ndarray
     dof_names: tuple
+    viscous_energy: np.ndarray | None = None
     harmonics_used: np.ndarray | None = None
     convergence: dict | None = None
     damping_model: str | None = None
@@ -99,6 +104,10 @@ class Backbone:
             array = np.array(getattr(self, name), dtype=float)
             array.setflags(write=False)
             object.__setattr__(self, name, array)
+        if self.viscous_energy is not None:
+            array = np.array(self.viscous_energy, dtype=float)
+            array.setflags(write=False)
+            object.__setattr__(self, "viscous_energy", array)
 
     @property
     def label(self) -> str:
@@ -107,7 +116,8 @@ class Backbone:
             return f"epmc (H = {self.harmonics})"
         if self.method == "qsma":
             return f"qsma ({self.damping_model})"
-        return self.method
+        variant = (self.details or {}).get("variant")
+        return f"{self.method} ({variant} mode)" if variant == "real" else self.method
 
     def __len__(self) -> int:
         return self.amplitude.size
