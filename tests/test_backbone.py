@@ -16,7 +16,7 @@ import pytest
 from scipy import integrate, linalg
 
 from jointdyn import benchmark_backbone, examples
-from jointdyn.backbone import EPMC, METHODS, QSMA, DescribingFunction, aft, backbone, continuation
+from jointdyn.backbone import EPMC, METHODS, QSMA, DescribingFunction, aft, backbone, continuation, tracing
 from jointdyn.backbone.harmonic import HarmonicBasis, linear_matrix
 from jointdyn.joints.base import JenkinsElements
 from jointdyn.joints.iwan import IwanJoint
@@ -194,6 +194,39 @@ def test_arclength_continuation_passes_both_folds():
     residuals = branch.z[:, 0] ** 3 - branch.z[:, 0] - branch.parameter
     assert np.max(np.abs(residuals)) < 1e-10
     assert branch.parameter[-1] >= 1.875
+
+
+def test_first_passage_through_a_smooth_s_curve():
+    """``z^3 - z = p`` from the lower branch: up to its fold, back along the middle branch, up the upper one."""
+    fold = 2.0 / (3.0 * math.sqrt(3.0))
+    passage = tracing.first_passage(cubic, [-1.5], -1.875, 1.0, 0.05)
+    z = passage.z[0]
+    assert z**3 - z == pytest.approx(1.0, abs=1e-12) and z > 1.0  # the upper branch, not the lower one
+    assert len(passage.folds) == 2
+    np.testing.assert_allclose(passage.folds, [fold, -fold], atol=0.02)  # Hermite: O(h^3)
+
+
+def corners(z, p):
+    """``p = g(z)``, ``g`` piecewise linear: up to p = 1 (z = 1), down to p = -2 (z = 2), up again: two corners."""
+    x = z[0]
+    if x <= 1.0:
+        value, slope = x, 1.0
+    elif x <= 2.0:
+        value, slope = 1.0 - 3.0 * (x - 1.0), -3.0
+    else:
+        value, slope = -2.0 + 4.0 * (x - 2.0), 4.0
+    return np.array([p - value]), np.array([[-slope]]), np.array([1.0])
+
+
+def test_first_passage_turns_the_corners_of_a_piecewise_linear_branch():
+    passage = tracing.first_passage(corners, [0.0], 0.0, 3.0, 0.1)
+    assert passage.z[0] == pytest.approx(3.25, abs=1e-12)  # -2 + 4 (z - 2) = 3 on the third piece
+    assert passage.corners >= 2
+    np.testing.assert_allclose(passage.folds, [1.0, -2.0], atol=0.2)
+    with pytest.raises(continuation.ContinuationError, match="below"):
+        tracing.first_passage(corners, [0.0], 0.0, 3.0, 0.1, lowest=-1.0)
+    with pytest.raises(ValueError, match="target"):
+        tracing.first_passage(corners, [0.0], 0.0, -1.0, 0.1)
 
 
 def test_sweep_lands_on_every_parameter():
@@ -426,6 +459,28 @@ def test_epmc_periodic_orbit_against_time_integration():
         peak = max(peak, x)
     assert x == pytest.approx(x0, rel=2e-3)
     assert abs(v) < 2e-3 * omega * amplitude
+
+
+def test_epmc_passes_the_internal_resonance_of_the_five_dof_chain():
+    """Mode 1 of the chain at H = 7: near a = 5.2 its third harmonic meets mode 2 (3 omega_1 ~ omega_2) and the
+    branch turns back along that resonance's tongue, down to small amplitudes; natural continuation used to
+    stop there. The route now continues from the top, reports the gap, and every point is converged in H."""
+    model = examples.chain()
+    amplitudes = np.geomspace(3.0, 12.0, 19)
+    with pytest.warns(UserWarning, match="goes far back"):
+        result = backbone(model, method=EPMC(harmonics=7), amplitudes=amplitudes)
+    (low, high), = result.details["jumps"]
+    assert 5.0 < low < 5.3 < high < 6.0
+    assert low in amplitudes or high in amplitudes
+    assert result.convergence["omega"].max() < 1e-3 and result.convergence["zeta"].max() < 1e-2
+    # the two sides join: omega moves across the gap by no more than twice the largest step elsewhere
+    steps = np.abs(np.diff(result.omega) / result.omega[1:])
+    across = int(np.flatnonzero(amplitudes[:-1] <= low)[-1])
+    assert steps[across] < 2.0 * np.delete(steps, across).max()
+    # below the gap the points are the plain continuation's (H = 5 agrees to its own truncation error)
+    below = amplitudes < low
+    h5 = backbone(model, method=EPMC(harmonics=5, check=False), amplitudes=amplitudes[below])
+    np.testing.assert_allclose(h5.omega, result.omega[below], rtol=5e-3)  # steep next to the fold
 
 
 def test_sampled_aft_epmc_converges_to_the_exact_one():

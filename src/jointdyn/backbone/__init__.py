@@ -6,9 +6,10 @@ defines amplitude, frequency and damping ratio; they are common to the
 routes, so the routes compare one to one):
 
 - ``"describing-function"`` (:class:`DescribingFunction`, the fast
-  default): the single-harmonic nonlinear mode, the physical modal
-  linearisation's eigenproblem solved at each amplitude with the joints'
-  describing functions;
+  default): the single-harmonic nonlinear mode with the joints' describing
+  functions, by default the complex mode of the EPMC at one harmonic
+  (``variant="complex"``), or the real mode of the physical modal
+  linearisation's eigenproblem (``variant="real"``);
 - ``"epmc"`` (:class:`EPMC`): the Extended Periodic Motion Concept
   (Krack, Computers & Structures 154, 2015), multi-harmonic balance with
   the joints' steady hysteresis evaluated by the AFT scheme

@@ -66,6 +66,21 @@ frequencies cross. Above :data:`SPARSE_DOF` DOF the Jacobians are sparse.
   ``D = (F_c' - i F_s') - kappa``, the joint's term ``kappa w`` has
   ``d/d Re w = kappa + D e Re(e)``, ``d/d Im w = i kappa + D e Im(e)`` and
   ``d/d ln a = D w``.
+
+**Repeated frequencies** (complex variant). If the stuck mode's frequency
+is repeated (the two bending directions of a symmetric truss), the complex
+balance can have a whole family of solutions with the same ``omega`` and
+``zeta``: ``psi = phi_1 + i beta phi_2`` whirls, and when the joints see
+both directions alike (four longerons) every ``beta`` gives the same
+stretch amplitudes. Newton's method then has a singular Jacobian. The
+route keeps the motion the release excites (the shape is aligned with it,
+:func:`~jointdyn.backbone._common.stuck_cluster`) by asking
+``phi_k^T M Im(psi) = 0`` for the cluster's other stuck shapes ``phi_k``,
+with one multiplier ``mu_k`` each added to the imaginary balance
+(``... + M phi_k mu_k``). Where the family exists the solution has
+``mu_k = 0`` (to round-off on the default truss), so it solves the
+unconstrained balance; the largest ``|mu_k| / omega^2`` is reported in
+``details["cluster_multiplier"]``.
 """
 
 from __future__ import annotations
@@ -144,9 +159,13 @@ class DescribingFunction:
             omega[i], zeta[i], energy[i], viscous[i] = problem.damping(z, a)
             first[:, i], extremum[:, i] = problem.shapes(z)
         first *= amplitudes
+        details = {"variant": self.variant}
+        if self.variant == "complex" and problem.m:
+            multipliers = np.abs(solutions[:, 2 * structure.n_dof + 2:]).max(axis=1) / omega**2
+            details["cluster_multiplier"] = float(multipliers.max())
         return Backbone(method=self.name, mode=mode, harmonics=1, amplitude=amplitudes, omega=omega, zeta=zeta,
                         dissipated_energy=energy, first_harmonic=first, extremum_shape=extremum,
-                        dof_names=structure.dof_names, details={"variant": self.variant}, viscous_energy=viscous,
+                        dof_names=structure.dof_names, details=details, viscous_energy=viscous,
                         iterations=iterations, wall_time_s=time.perf_counter() - start_time)
 
 

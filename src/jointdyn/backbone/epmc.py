@@ -26,24 +26,33 @@ the linear part's, the AFT's ``dF/dq`` (exact for Jenkins elements; from
 the describing function's slopes for a joint without a force law, which is
 then limited to one harmonic), and ``d/d ln a`` for the continuation.
 
-**Continuation** in ``ln a`` from the stuck mode at a small amplitude
-(:func:`~jointdyn.backbone.continuation.sweep`, tangent predictor).
+**Continuation** in ``ln a`` from the stuck mode at a small amplitude,
+natural-parameter with the tangent predictor; where the branch turns back
+in amplitude the route passes the turn (:func:`_follow`): a short turn (an
+S in the backbone, a kink where a slider starts to slip) by
+pseudo-arclength through its folds and corners
+(:func:`~jointdyn.backbone.tracing.first_passage`; the points are then the
+branch's first passage through each amplitude), a long one by continuing
+the remaining amplitudes down from the largest, whose point is found from
+the one-harmonic mode. Either way a warning names the amplitudes and
+``details`` lists them (``"turning_points"``, ``"jumps"``): there the
+backbone has several solutions, and the reported one jumps between them.
+
+**Internal resonances.** With ``H >= 3`` a harmonic ``p omega`` of the
+mode can meet another mode's frequency, and the branch then turns back
+along a tongue on which that harmonic carries the other mode. On the
+five-DOF chain of :func:`jointdyn.examples.chain` (mode 1; near ``a = 5.2``
+for ``H >= 7``, ``6.35`` at ``H = 3``) the third harmonic meets mode 2
+(``3 omega_1 ~ 0.90 ~ omega_2``; on the tongue the third harmonic's shape
+is mode 2 to a MAC of 0.99), and the tongue runs back to ``a = 1.5`` at
+``H = 3`` and further down at higher ``H``: the route goes on past it from
+the top, and the reported ``omega`` jumps by about 1.5 % across the gap.
 
 **Convergence in H.** With ``check=True`` every point is solved again with
 ``H + 2`` harmonics from the ``H`` solution and the relative changes of
 ``omega`` and ``zeta`` are reported (:attr:`~jointdyn.results.backbone.Backbone.convergence`);
 ``harmonics="auto"`` raises ``H`` per point (1, 3, 5, ..) until that change
 is at most `tolerance` in both, and reports the smallest such ``H``.
-
-**Limitation.** The steady force of a Jenkins element is only piecewise
-smooth in the motion: where its stretch range reaches ``2 x_crit`` it
-starts to slip, and its steady slider jumps from "wherever it was" (0 by
-the convention of :mod:`jointdyn.backbone.aft`) to following the
-stretch's extremes, a kink in the balance. With several harmonics the
-branch can turn back at such a kink, and the continuation in amplitude
-then stops with a :class:`~jointdyn.backbone.continuation.ContinuationError`
-(measured on the five-DOF chain of :func:`jointdyn.examples.chain`, mode 1,
-``H >= 7``, near ``a = 5.2``); fewer harmonics or other amplitudes pass.
 
 **Dissipated energy** per cycle, the work of the ``xi`` term::
 
@@ -63,7 +72,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from jointdyn import _validate
-from jointdyn.backbone import _common, aft, continuation
+from jointdyn.backbone import _common, aft, continuation, tracing
 from jointdyn.backbone.harmonic import HarmonicBasis, velocity_operator
 from jointdyn.results.backbone import Backbone
 from jointdyn.structure import Structure
@@ -141,8 +150,22 @@ class EPMC:
         start = _common.start_amplitude(structure, shape, float(amplitudes[0]))
         z0 = problem.linear_guess(shape, omega2, structure)
         log_a = np.log(amplitudes)
-        solutions, iterations = continuation.sweep(problem, z0, log_a, self.newton_tolerance, self.max_iterations,
-                                                   start=math.log(start))
+        solutions, iterations, folds, jumps = _follow(problem, z0, log_a, math.log(start), self.newton_tolerance,
+                                                      self.max_iterations, _JumpGuess(problem, structure, shape,
+                                                                                      omega2, start, self))
+        if folds or jumps:
+            parts = []
+            if folds:
+                parts.append("turns back and forward again at a = " + ", ".join(f"{math.exp(p):.4g}" for p in folds)
+                             + " (followed; the points are its first passage)")
+            if jumps:
+                parts.append("goes far back between a = " + ", ".join(
+                    f"{math.exp(low):.4g} and {math.exp(high):.4g}" for low, high in jumps)
+                    + " (e.g. an internal resonance with another mode through a higher harmonic; the points above "
+                    "are continued down from the largest amplitude)")
+            warnings.warn(f"epmc: the branch of mode {mode} at H = {first_h} " + "; it ".join(parts) + ": the "
+                          "backbone has several solutions there and the reported one jumps between them "
+                          "(details['turning_points'], details['jumps'])", stacklevel=3)
         n_points = amplitudes.size
         used = np.full(n_points, first_h, dtype=int)
         convergence = None
@@ -200,8 +223,144 @@ class EPMC:
                         dof_names=structure.dof_names, viscous_energy=viscous, harmonics_used=used,
                         convergence=convergence,
                         details={"aft": self.aft, "odd_harmonics": self.odd,
-                                 "harmonics": "auto" if auto else int(harmonics)},
+                                 "harmonics": "auto" if auto else int(harmonics),
+                                 "turning_points": [math.exp(p) for p in folds],
+                                 "jumps": [[math.exp(low), math.exp(high)] for low, high in jumps]},
                         iterations=iterations, wall_time_s=time.perf_counter() - start_time)
+
+
+#: Step halvings of the natural continuation in amplitude before the branch is followed by arclength,
+#: and Newton iterations per attempt (a converging step takes 3-6).
+NATURAL_HALVINGS = 4
+NATURAL_ITERATIONS = 12
+
+#: Branch points the arclength continuation may use to pass one turning point, and how far below it (in
+#: ``ln a``) the branch may go, before the continuation jumps instead (:func:`_follow`).
+TRACE_POINTS = 40
+TRACE_DEPTH = math.log(10.0)
+
+
+def _determinant_sign(jacobian) -> float:
+    return float(np.linalg.slogdet(jacobian)[0])
+
+
+def _follow(problem, z0, targets, start: float, tolerance: float, max_iterations: int, jump_guess=None):
+    """The branch at each of the increasing `targets` (``ln a``); its turning points and jumps.
+
+    1. Natural continuation up in ``ln a`` with the tangent predictor (as
+       :func:`~jointdyn.backbone.continuation.sweep`).
+    2. Where a step fails after :data:`NATURAL_HALVINGS` halvings, or lands
+       where the sign of ``det dR/dz`` has changed (across a fold, on a
+       piece of the branch that goes back), the branch is followed by
+       arclength to the target (:func:`~jointdyn.backbone.tracing.first_passage`),
+       within :data:`TRACE_POINTS` points and :data:`TRACE_DEPTH` below the
+       fold: a short turn back (an S in the backbone) is passed so, and the
+       target's point is the branch's first passage.
+    3. A branch that goes further back (an internal-resonance tongue, which
+       can run down to vanishing amplitude along another mode) is left: the
+       remaining targets are solved from the top, the largest target's
+       point by Newton's method from ``jump_guess`` (the one-harmonic mode
+       there; at large amplitude the joints slip through most of the cycle
+       and the motion is close to it), then natural continuation down to
+       the first unsolved target; a failure on the way down jumps again at
+       the target it failed at. The points must have the orientation (sign
+       of ``det``) of the branch at the start.
+
+    Returns ``(solutions (m, n), Jacobian evaluations, turning points, jumps)``:
+    turning points as ``ln a``, jumps as pairs ``(ln a reached, ln a of the next point)``.
+    """
+    targets = np.asarray(targets, dtype=float).tolist()
+    current = continuation.newton(problem, z0, float(start), tolerance, max_iterations)
+    total = current.iterations
+    sign = _determinant_sign(current.jacobian)
+    solutions = np.empty((len(targets), current.z.size))
+    folds, jumps = [], []
+    p = float(start)
+    index = 0
+    for index, target in enumerate(targets):
+        reached, cost, p = _advance(problem, current, p, target, sign, tolerance, max_iterations)
+        total += cost
+        if reached is None:
+            reached, cost, turns = _trace(problem, current, p, target, tolerance, max_iterations)
+            total += cost
+            if reached is None:
+                break
+            folds += turns
+            p = target
+        current = reached
+        solutions[index] = current.z
+    else:
+        return solutions, total, folds, jumps
+    # the rest from the top, down to `index`
+    first = index
+    gap = p
+    index = len(targets) - 1
+    current, cost = _jump(problem, targets[index], sign, tolerance, max_iterations, jump_guess, gap)
+    total += cost
+    solutions[index] = current.z
+    p = targets[index]
+    for index in range(len(targets) - 2, first - 1, -1):
+        reached, cost, p_reached = _advance(problem, current, p, targets[index], sign, tolerance, max_iterations)
+        total += cost
+        if reached is None:
+            jumps.append((targets[index], p_reached))
+            reached, cost = _jump(problem, targets[index], sign, tolerance, max_iterations, jump_guess, p_reached)
+            total += cost
+        current, p = reached, targets[index]
+        solutions[index] = current.z
+    jumps.append((gap, targets[first]))
+    return solutions, total, folds, sorted(jumps)
+
+
+def _advance(problem, current, p: float, target: float, sign: float, tolerance: float, max_iterations: int):
+    """Natural continuation from ``(current, p)`` to `target` (up or down); ``(result or None, cost, p reached)``."""
+    total = 0
+    while p != target:
+        h = target - p
+        tangent = current.tangent()
+        trial = None
+        for _ in range(NATURAL_HALVINGS + 1):
+            try:
+                trial = continuation.newton(problem, current.z + h * tangent, p + h, tolerance,
+                                            min(max_iterations, NATURAL_ITERATIONS))
+                total += trial.iterations
+                break
+            except continuation.ContinuationError:
+                h *= 0.5
+        if trial is None or _determinant_sign(trial.jacobian) != sign:
+            return None, total, p  # across a fold if the sign changed: that point is on the way back
+        current = trial
+        p = target if h == target - p else p + h
+    return current, total, p
+
+
+def _trace(problem, current, p: float, target: float, tolerance: float, max_iterations: int):
+    """Past a short turn back by arclength (:func:`_follow`, step 2); ``(result or None, cost, turning points)``."""
+    tangent = current.tangent()
+    step = min(0.05, max(1e-3, 0.25 * (target - p) * math.sqrt(1.0 + float(tangent @ tangent))))
+    try:
+        passage = tracing.first_passage(problem, current.z, p, target, step, tolerance, slope=tangent,
+                                        max_points=TRACE_POINTS, lowest=p - TRACE_DEPTH)
+        solved = continuation.newton(problem, passage.z, target, tolerance, max_iterations)
+    except continuation.ContinuationError:
+        return None, 0, []
+    return solved, passage.iterations + solved.iterations, list(passage.folds)
+
+
+def _jump(problem, target: float, sign: float, tolerance: float, max_iterations: int, jump_guess, reached: float):
+    """The point at `target` by Newton's method from the one-harmonic mode (:func:`_follow`, step 3)."""
+    guess = None if jump_guess is None else jump_guess(target)
+    if guess is not None:
+        try:
+            solved = continuation.newton(problem, guess, target, tolerance, max_iterations)
+            if _determinant_sign(solved.jacobian) == sign:
+                return solved, solved.iterations
+        except continuation.ContinuationError:
+            pass
+    raise continuation.ContinuationError(
+        f"continuation failed between a = {math.exp(reached):.6g} and {math.exp(target):.6g}: the branch turns back "
+        f"in amplitude and goes far back, and no point of the same orientation was found at a = "
+        f"{math.exp(target):.6g} from the one-harmonic mode; try other amplitudes or fewer harmonics")
 
 
 def _check_integer(name, value, lowest):
@@ -218,6 +377,34 @@ def _check_harmonics(name, value):
         return value
     _check_integer(name, value, 1)
     return int(value)
+
+
+class _JumpGuess:
+    """``guess(ln a)``: the one-harmonic EPMC mode at ``ln a`` (continued lazily), as a guess in `problem`'s basis.
+
+    None for a problem at one harmonic (nothing to jump from) or where the
+    one-harmonic continuation itself fails.
+    """
+
+    def __init__(self, problem, structure, shape, omega2, start, options):
+        self.problem = problem
+        self.lower = None
+        if problem.basis.harmonics > 1:
+            self.lower = _Problem(structure, HarmonicBasis(1, problem.basis.odd), shape, options)
+            self.z = self.lower.linear_guess(shape, omega2, structure)
+            self.p = math.log(start)
+            self.options = options
+
+    def __call__(self, target: float):
+        if self.lower is None:
+            return None
+        try:
+            solutions, _ = continuation.sweep(self.lower, self.z, [target], self.options.newton_tolerance,
+                                              self.options.max_iterations, start=self.p)
+        except continuation.ContinuationError:
+            return None
+        self.z, self.p = solutions[0], target
+        return self.problem.resize(self.z, self.lower)
 
 
 class _Problem:
