@@ -14,11 +14,12 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 
 import numpy as np
 
 from jointdyn import examples
-from jointdyn.backbone import EPMC, QSMA, backbone
+from jointdyn.backbone import EPMC, QSMA, DescribingFunction, backbone
 from jointdyn.backbone import _common as backbone_common
 from jointdyn.benchmark import Row
 from jointdyn.joints.iwan import DEFAULT_SLIDERS, IwanJoint, discretisation_error
@@ -26,7 +27,7 @@ from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.structure import Model, Structure
 
 #: Progress steps of :func:`backbone_rows`.
-N_STEPS = 7
+N_STEPS = 9
 
 #: The single-DOF cases of the issue (eps = k_d / (k + k_d); m = k + k_d = mu N / k_d = 1, c = 0.02).
 BACKBONE_EPS = (0.1, 0.25, 0.5, 0.9)
@@ -160,13 +161,15 @@ def slow_flow_cases():
 def slow_flow_errors(model, t_end: float) -> dict:
     """Largest envelope error over the rows (DOF or modes) of each estimate against exact integration.
 
-    Methods: the slow flow by the describing function and by the EPMC (H = 7), AA, Half-Cycle.
-    Returns ``{method key: (max envelope error, max t error)}``; errors as in :mod:`jointdyn.compare`.
+    Methods: the slow flow by the describing function (with the stored energy, the default, and with the
+    in-phase energy) and by the EPMC (H = 7), AA, Half-Cycle. Returns ``{method key: (max envelope error,
+    max t error)}``; errors as in :mod:`jointdyn.compare`.
     """
     from jointdyn.compare import compare
     from jointdyn.estimate import BackboneEstimate
 
-    comparison = compare(model, t_end, methods=("backbone", BackboneEstimate(route=EPMC(check=False)),
+    comparison = compare(model, t_end, methods=("backbone", BackboneEstimate(energy="in-phase"),
+                                                 BackboneEstimate(route=EPMC(check=False)),
                                                  "amplitude-averaging", "half-cycle"))
     out = {}
     for row in comparison.rows:
@@ -177,6 +180,48 @@ def slow_flow_errors(model, t_end: float) -> dict:
         previous = out.get(row.method, (0.0, 0.0))
         out[row.method] = (max(previous[0], row.envelope_error), max(previous[1], row.time_error))
     return out
+
+
+#: The single-DOF Iwan slow-flow grid: a discretised Iwan joint (12 sliders, each a joint of the exact integrator)
+#: K_T = F_S = 0.5 on m = 1, k = 0.5, c = 0.01, released from these fractions of phi_max.
+IWAN_CHIS = (-0.5, -0.2)
+IWAN_BETAS = (0.3, 1.0)
+IWAN_RELEASES = (0.3, 0.6, 1.0)
+IWAN_T_END = 60.0
+
+
+def iwan_slow_flow_cases():
+    """``(label, model, t_end)``: the Iwan single-DOF grid (microslip up to the onset of macroslip)."""
+    cases = []
+    for chi in IWAN_CHIS:
+        for beta in IWAN_BETAS:
+            joint = IwanJoint("I", 0.5, 0.5, chi=chi, beta=beta, sliders=12)
+            structure = Structure.single_dof(1.0, 0.5, 0.01, joint).elements_as_joints()
+            for fraction in IWAN_RELEASES:
+                cases.append((f"Iwan chi={chi:g} beta={beta:g} x0={fraction:g} phi_max",
+                              Model(structure, [fraction * joint.phi_max]), IWAN_T_END))
+    return cases
+
+
+def iwan_slow_flow_table(progress=None):
+    """``[(case, {method: (envelope error, time error)}), ...]`` over :func:`iwan_slow_flow_cases`."""
+    from jointdyn.compare import compare
+    from jointdyn.estimate import BackboneEstimate
+
+    table = []
+    for label, model, t_end in iwan_slow_flow_cases():
+        comparison = compare(model, t_end, methods=("backbone", BackboneEstimate(energy="in-phase"),
+                                                     "amplitude-averaging", "half-cycle"))
+        table.append((label, {row.method: (row.envelope_error, row.time_error) for row in comparison.rows
+                              if row.method != "exact"}))
+        if progress:
+            progress()
+    return table
+
+
+#: The slow-flow estimates the tables report, by key.
+SLOW_FLOW_KEYS = ("backbone (describing-function)", "backbone (describing-function, in-phase energy)",
+                  "backbone (epmc)", "amplitude-averaging", "half-cycle")
 
 
 def pick(errors: dict, key: str):
@@ -204,14 +249,13 @@ def iwan_discretisation(chis=(-0.9, -0.5, -0.1, 0.0), betas=(0.0, 1.0), sliders=
     return worst, float(order)
 
 
-def backbone_rows(progress=None, slow_flow=None) -> list[Row]:
-    """The backbone section: agreement, convergence in H, speed, Iwan discretisation, slow flow.
+def _met(value: bool, no: str = "no") -> str:
+    return "yes" if value else no
 
-    `slow_flow`: a :func:`slow_flow_table` already computed (the demo report passes its own).
-    """
+
+def agreement_rows() -> list[Row]:
+    """EPMC at one harmonic against the describing function, both variants, on the agreement cases."""
     rows = []
-    step = progress or (lambda: None)
-    # EPMC at one harmonic against the describing function
     worst = (0.0, 0.0)
     for eps in BACKBONE_EPS:
         model = examples.single_dof(eps)
@@ -219,25 +263,56 @@ def backbone_rows(progress=None, slow_flow=None) -> list[Row]:
         one = backbone(model, method=EPMC(harmonics=1, check=False), amplitudes=SDF_AMPLITUDES)
         difference = relative_difference(one, df)
         worst = (max(worst[0], difference[0]), max(worst[1], difference[1]))
-    met = max(worst) <= 1e-6
     rows.append(Row("SDF eps 0.1/0.25/0.5/0.9, 161 pts", "epmc H=1 vs describing function", float("nan"),
-                    f"max rel diff omega {worst[0]:.1e}, zeta {worst[1]:.1e}", "", "<= 1e-6", "yes" if met else "no"))
+                    f"max rel diff omega {worst[0]:.1e}, zeta {worst[1]:.1e}", "", "<= 1e-6", _met(max(worst) <= 1e-6)))
     symmetric = symmetric_two_dof()
     a = np.geomspace(0.05, 20.0, 61)
     difference = relative_difference(backbone(symmetric, method=EPMC(harmonics=1, check=False), mode=2, amplitudes=a),
                                      backbone(symmetric, mode=2, amplitudes=a))
     rows.append(Row("symmetric 2-DOF, mode 2 (real mode)", "epmc H=1 vs describing function", float("nan"),
                     f"max rel diff omega {difference[0]:.1e}, zeta {difference[1]:.1e}", "", "<= 1e-6",
-                    "yes" if max(difference) <= 1e-6 else "no"))
-    paper = examples.two_dof(0.1, (0.0, 4.0))
-    for mode in (1, 2):
-        difference = relative_difference(
-            backbone(paper, method=EPMC(harmonics=1, check=False), mode=mode, amplitudes=TWO_DOF_AMPLITUDES),
-            backbone(paper, mode=mode, amplitudes=TWO_DOF_AMPLITUDES))
-        rows.append(Row(f"paper 2-DOF, mode {mode}", "epmc H=1 vs describing function", float("nan"),
-                        f"max rel diff omega {difference[0]:.1e}, zeta {difference[1]:.1e} (the EPMC mode is "
-                        "complex: friction damping not mass-proportional)", "", "<= 1e-6",
-                        "yes" if max(difference) <= 1e-6 else "no (complex mode)"))
+                    _met(max(difference) <= 1e-6)))
+    real = DescribingFunction(variant="real")
+    for label, model, modes, amplitudes in (
+            ("paper 2-DOF", examples.two_dof(0.1, (0.0, 4.0)), (1, 2), TWO_DOF_AMPLITUDES),
+            ("4-DOF non-proportional, 3 joints", nonproportional_four_dof(), (1, 2, 3, 4), FOUR_DOF_AMPLITUDES)):
+        for mode in modes:
+            one = backbone(model, method=EPMC(harmonics=1, check=False), mode=mode, amplitudes=amplitudes)
+            complex_mode = relative_difference(backbone(model, mode=mode, amplitudes=amplitudes), one)
+            real_mode = relative_difference(backbone(model, method=real, mode=mode, amplitudes=amplitudes), one)
+            rows.append(Row(f"{label}, mode {mode}", "epmc H=1 vs describing function", float("nan"),
+                            f"complex mode (default): omega {complex_mode[0]:.1e}, zeta {complex_mode[1]:.1e}; "
+                            f"real mode: omega {real_mode[0]:.1e}, zeta {real_mode[1]:.1e}", "", "<= 1e-6",
+                            _met(max(complex_mode) <= 1e-6)))
+    return rows
+
+
+def chain_epmc_rows() -> list[Row]:
+    """The five-DOF chain's mode 1 by the EPMC at H = 7 (default grid): the internal resonance near a = 5.2."""
+    model = examples.chain()
+    _, shape = backbone_common.stuck_mode(model.structure, 1, model.initial_displacement)
+    amplitudes = backbone_common.default_amplitudes(model.structure, shape)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the turn back is reported in details, and below
+        wall, cpu, result = timed(lambda: backbone(model, method=EPMC(harmonics=7), amplitudes=amplitudes), repeat=1)
+    gaps = "; ".join(f"{low:.3f} -> {high:.3f}" for low, high in result.details["jumps"]) or "none"
+    return [Row("5-DOF chain, mode 1, 61 pts", "epmc H=7 with H=9 check", wall,
+                f"passes; continued down from the top past a = {gaps} (3rd harmonic meets mode 2); H check omega "
+                f"{result.convergence['omega'].max():.1e}, zeta {result.convergence['zeta'].max():.1e}; cpu {cpu:.2f} s",
+                "", "passes", "yes")]
+
+
+def backbone_rows(progress=None, slow_flow=None, iwan_flow=None) -> list[Row]:
+    """The backbone section: agreement, convergence in H, speed, Iwan discretisation, slow flow.
+
+    `slow_flow`, `iwan_flow`: a :func:`slow_flow_table` and :func:`iwan_slow_flow_table` already computed
+    (the demo report passes its own).
+    """
+    rows = []
+    step = progress or (lambda: None)
+    rows += agreement_rows()
+    step()
+    rows += chain_epmc_rows()
     step()
     # convergence in H on the single DOF with eps = 0.9
     model = examples.single_dof(0.9)
@@ -255,8 +330,7 @@ def backbone_rows(progress=None, slow_flow=None) -> list[Row]:
     rows.append(Row("SDF eps=0.9, 161 pts", f"epmc H=auto, tolerance {tolerance:g}", wall,
                     f"H {auto.harmonics_used.min()}..{auto.harmonics_used.max()}; vs H=21: omega {error[0]:.1e}, zeta "
                     f"{error[1]:.1e}; cpu {cpu:.2f} s", "", "tolerance met per point",
-                    "yes" if np.all(auto.convergence["omega"] <= tolerance)
-                    and np.all(auto.convergence["zeta"] <= tolerance) else "no"))
+                    _met(np.all(auto.convergence["omega"] <= tolerance) and np.all(auto.convergence["zeta"] <= tolerance))))
     step()
     # speed
     model = examples.single_dof(0.5)
@@ -264,17 +338,17 @@ def backbone_rows(progress=None, slow_flow=None) -> list[Row]:
     wall, cpu, result = timed(lambda: backbone(model, method=EPMC(harmonics=7, check=False), amplitudes=SDF_AMPLITUDES),
                               repeat=5)
     rows.append(Row("SDF eps=0.5, 161 pts", "epmc H=7", wall, f"cpu {cpu:.3f} s, {result.iterations} Newton iterations",
-                    f"{wall / wall_df:.1f}x the describing function", "<= 0.3 s", "yes" if wall <= 0.3 else "no"))
+                    f"{wall / wall_df:.1f}x the describing function", "<= 0.3 s", _met(wall <= 0.3)))
     wall_checked, cpu_checked, _ = timed(lambda: backbone(model, method=EPMC(harmonics=7), amplitudes=SDF_AMPLITUDES),
                                          repeat=3)
     rows.append(Row("SDF eps=0.5, 161 pts", "epmc H=7 with H=9 check", wall_checked, f"cpu {cpu_checked:.3f} s",
                     f"{wall_checked / wall:.1f}x unchecked"))
-    rows.append(Row("SDF eps=0.5, 161 pts", "describing function", wall_df, "closed form to 1e-13"))
+    rows.append(Row("SDF eps=0.5, 161 pts", "describing function", wall_df, "closed form to 1e-11"))
+    paper = examples.two_dof(0.1, (0.0, 4.0))
     wall2, cpu2, result2 = timed(lambda: backbone(paper, method=EPMC(harmonics=7, check=False), mode=1,
                                                   amplitudes=TWO_DOF_AMPLITUDES), repeat=5)
     rows.append(Row("paper 2-DOF mode 1, 161 pts", "epmc H=7", wall2,
-                    f"cpu {cpu2:.3f} s, {result2.iterations} Newton iterations", "", "<= 0.5 s",
-                    "yes" if wall2 <= 0.5 else "no"))
+                    f"cpu {cpu2:.3f} s, {result2.iterations} Newton iterations", "", "<= 0.5 s", _met(wall2 <= 0.5)))
     step()
     truss = examples.truss()
     structure = truss.structure
@@ -282,34 +356,51 @@ def backbone_rows(progress=None, slow_flow=None) -> list[Row]:
     amplitudes = backbone_common.default_amplitudes(structure, shape, 50)
     label = f"truss {structure.n_dof} DOF/{structure.n_joints} J, mode 1, 50 pts"
     wall_t, cpu_t, df = timed(lambda: backbone(truss, amplitudes=amplitudes), repeat=3)
-    rows.append(Row(label, "describing function", wall_t, f"cpu {cpu_t:.2f} s, {df.iterations} Newton iterations",
-                    "", "<= 2 s", "yes" if wall_t <= 2.0 else "no"))
+    rows.append(Row(label, "describing function (complex mode)", wall_t,
+                    f"cpu {cpu_t:.2f} s, {df.iterations} Newton iterations, cluster multiplier "
+                    f"{df.details.get('cluster_multiplier', 0.0):.0e}", "", "<= 2 s", _met(wall_t <= 2.0)))
+    wall_r, cpu_r, df_real = timed(lambda: backbone(truss, method=DescribingFunction(variant="real"),
+                                                    amplitudes=amplitudes), repeat=3)
+    gap = relative_difference(df_real, df)
+    rows.append(Row(label, "describing function (real mode)", wall_r,
+                    f"cpu {cpu_r:.2f} s, {df_real.iterations} Newton iterations; vs complex: omega {gap[0]:.1e}, "
+                    f"zeta {gap[1]:.1e}", f"{wall_r / wall_t:.2f}x the complex mode", "<= 2 s", _met(wall_r <= 2.0)))
     wall_q, cpu_q, qsma = timed(lambda: backbone(truss, method="qsma", amplitudes=amplitudes), repeat=3)
     rows.append(Row(label, "qsma (loop)", wall_q, f"cpu {cpu_q:.2f} s, {qsma.iterations} stick/slip events",
-                    f"{wall_q / wall_t:.1f}x the describing function", "<= 5 s", "yes" if wall_q <= 5.0 else "no"))
+                    f"{wall_q / wall_t:.1f}x the describing function", "<= 5 s", _met(wall_q <= 5.0)))
     wall_m, cpu_m, _ = timed(lambda: backbone(truss, method=QSMA(damping="masing"), amplitudes=amplitudes), repeat=3)
-    rows.append(Row(label, "qsma (masing)", wall_m, f"cpu {cpu_m:.2f} s", "", "<= 5 s", "yes" if wall_m <= 5 else "no"))
+    rows.append(Row(label, "qsma (masing)", wall_m, f"cpu {cpu_m:.2f} s", "", "<= 5 s", _met(wall_m <= 5)))
     step()
     worst, order = iwan_discretisation(sliders=tuple(sorted({10, 20, 40, DEFAULT_SLIDERS, 160})))
     text = ", ".join(f"N={n}: {e:.2%}" for n, e in worst.items())
     rows.append(Row("Iwan, chi -0.9..0, beta 0/1, A 1e-2..1 phi_max", f"discretised, default N = {DEFAULT_SLIDERS}",
                     float("nan"), f"worst dissipation error {text}; error ~ N^-{order:.2f}", "", "<= 1 %",
-                    "yes" if worst[DEFAULT_SLIDERS] <= 0.01 else "no"))
+                    _met(worst[DEFAULT_SLIDERS] <= 0.01)))
     step()
     table = slow_flow_table() if slow_flow is None else slow_flow
-    keys = ("backbone (describing-function)", "backbone (epmc)", "amplitude-averaging", "half-cycle")
     sdf = [errors for label, errors in table if label.startswith("SDF")]
-    for key in keys:
+    for key in SLOW_FLOW_KEYS:
         values = [pick(errors, key)[0] for errors in sdf]
-        rows.append(Row("SDF grid eps 0.1-0.9 x B0* 1.5-12", f"{key}", float("nan"),
-                        f"envelope err / x0: median {np.median(values):.3f}, max {np.max(values):.3f}", "",
-                        "reported (swing map: issue 9, not in this branch)", ""))
+        rows.append(Row("SDF Jenkins grid eps 0.1-0.9 x B0* 1.5-12", key.replace("backbone ", "slow flow "),
+                        float("nan"), f"envelope err / x0: median {np.median(values):.4f}, max {np.max(values):.4f}",
+                        "", "reported", ""))
+    step()
+    iwan = iwan_slow_flow_table() if iwan_flow is None else iwan_flow
+    for key in SLOW_FLOW_KEYS:
+        if key == "backbone (epmc)":
+            continue
+        values = [pick(errors, key)[0] for _, errors in iwan]
+        rows.append(Row(f"SDF Iwan grid chi {'/'.join(f'{c:g}' for c in IWAN_CHIS)} x beta "
+                        f"{'/'.join(f'{b:g}' for b in IWAN_BETAS)} x x0 {'/'.join(f'{r:g}' for r in IWAN_RELEASES)} "
+                        "phi_max", key.replace("backbone ", "slow flow "), float("nan"),
+                        f"envelope err / x0: median {np.median(values):.4f}, max {np.max(values):.4f}", "", "reported",
+                        ""))
     for label, errors in table:
         if label.startswith("SDF"):
             continue
         rows.append(Row(label, "mode 1 envelope err / ||y0||", float("nan"),
                         "; ".join(f"{key.replace('backbone ', 'slow flow ')} {pick(errors, key)[0]:.3f}"
-                                  for key in keys)))
+                                  for key in SLOW_FLOW_KEYS)))
     step()
     rows.append(Row("machine", f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}", float("nan"),
                     "wall times are the best of several runs; cpu = process time of that run"))

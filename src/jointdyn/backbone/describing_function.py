@@ -91,6 +91,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
+from scipy.sparse.linalg import splu
 
 from jointdyn import _validate
 from jointdyn.backbone import _common, continuation
@@ -148,9 +149,10 @@ class DescribingFunction:
         else:
             problem = _RealProblem(structure, shape)
         start = _common.start_amplitude(structure, shape, float(amplitudes[0]))
-        solutions, iterations = continuation.sweep(problem, problem.guess(shape, omega2), np.log(amplitudes),
-                                                   self.tolerance, self.max_iterations, start=math.log(start),
-                                                   residual_tolerance=problem.round_off(shape, omega2))
+        sweep = _factored_sweep if problem.sparse else continuation.sweep
+        solutions, iterations = sweep(problem, problem.guess(shape, omega2), np.log(amplitudes), self.tolerance,
+                                      self.max_iterations, start=math.log(start),
+                                      residual_tolerance=problem.round_off(shape, omega2))
         count = len(amplitudes)
         omega, zeta, energy, viscous = (np.empty(count) for _ in range(4))
         first = np.empty((structure.n_dof, count))
@@ -171,6 +173,75 @@ class DescribingFunction:
 
 #: Above this many DOF the Jacobian is assembled sparse (SuperLU; see :func:`continuation.solve`).
 SPARSE_DOF = 50
+
+
+def _factored_newton(fun, z0, parameter: float, tolerance: float, max_iterations: int, residual_tolerance: float):
+    """:func:`continuation.newton` for sparse Jacobians, returning ``(z, LU of the last Jacobian, dR/dp, cost)``.
+
+    The same iteration (convergence on the step, backtracking by halving
+    up to :data:`continuation.MAX_BACKTRACKS` times, acceptance of a
+    round-off residual); the factorisation is kept so the next predictor's
+    tangent costs no second one.
+    """
+    z = np.array(z0, dtype=float)
+    residual, jacobian, d_parameter = fun(z, parameter)
+    evaluations = 1
+    for _ in range(max_iterations):
+        if not np.all(np.isfinite(residual)):
+            raise continuation.ContinuationError(f"the residual is not finite at parameter {parameter:.6g}")
+        try:
+            factor = splu(sparse.csc_matrix(jacobian))
+        except RuntimeError:
+            raise continuation.ContinuationError(f"singular Jacobian at parameter {parameter:.6g}") from None
+        if np.max(np.abs(residual)) <= residual_tolerance:
+            return z, factor, d_parameter, evaluations
+        step = factor.solve(residual)
+        if not np.all(np.isfinite(step)):
+            raise continuation.ContinuationError(f"singular Jacobian at parameter {parameter:.6g}")
+        if np.max(np.abs(step) / np.maximum(np.abs(z - step), 1.0)) <= tolerance:
+            return z - step, factor, d_parameter, evaluations
+        norm = float(np.linalg.norm(residual))
+        scale = 1.0
+        for backtrack in range(continuation.MAX_BACKTRACKS + 1):
+            trial = z - scale * step
+            trial_residual, trial_jacobian, trial_parameter = fun(trial, parameter)
+            evaluations += 1
+            if (np.all(np.isfinite(trial_residual)) and np.linalg.norm(trial_residual) < norm) or \
+                    backtrack == continuation.MAX_BACKTRACKS:
+                break
+            scale *= 0.5
+        z, residual, jacobian, d_parameter = trial, trial_residual, trial_jacobian, trial_parameter
+    raise continuation.ContinuationError(f"Newton did not converge in {max_iterations} iterations at parameter "
+                                         f"{parameter:.6g} (last step {np.max(np.abs(step)):.3e})")
+
+
+def _factored_sweep(fun, z0, parameters, tolerance, max_iterations, start, residual_tolerance, max_halvings=12):
+    """:func:`continuation.sweep` with :func:`_factored_newton`: the tangent reuses the corrector's factorisation."""
+    targets = np.asarray(parameters, dtype=float)
+    p = float(start)
+    z, factor, d_parameter, total = _factored_newton(fun, z0, p, tolerance, max_iterations, residual_tolerance)
+    solutions = np.empty((targets.size, z.size))
+    for index, target in enumerate(targets.tolist()):
+        while p != target:
+            h = target - p
+            tangent = -factor.solve(d_parameter)
+            if not np.all(np.isfinite(tangent)):
+                tangent = np.zeros_like(tangent)
+            for _ in range(max_halvings + 1):
+                try:
+                    trial = _factored_newton(fun, z + h * tangent, p + h, tolerance, max_iterations,
+                                             residual_tolerance)
+                    break
+                except continuation.ContinuationError:
+                    h *= 0.5
+            else:
+                raise continuation.ContinuationError(f"continuation failed between parameters {p:.6g} and "
+                                                     f"{target:.6g} after {max_halvings} step halvings")
+            z, factor, d_parameter, cost = trial
+            total += cost
+            p = target if h == target - p else p + h
+        solutions[index] = z
+    return solutions, total
 
 
 class _Assembler:
