@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from jointdyn.forcing import HarmonicForce
+
 
 @dataclass(frozen=True)
 class Extrema:
@@ -44,9 +46,9 @@ def per_dof(n_dof: int, tracked, extrema) -> tuple:
 
 @dataclass(frozen=True)
 class EnergyAccount:
-    """Where the initial energy went (energy units).
+    """Where the initial energy (and the work of an external load) went (energy units).
 
-    ``initial = remaining + viscous + friction`` up to :attr:`residual`.
+    ``initial + work = remaining + viscous + friction`` up to :attr:`residual`.
 
     Attributes
     ----------
@@ -58,27 +60,42 @@ class EnergyAccount:
         ``integral v^T C v dt``, dissipated by the dampers.
     friction : float
         ``sum_j slip_force_j * |slider travel_j|``, dissipated by the joints.
+    work : float or None
+        ``integral F^T v cos(omega t) dt``, done on the structure by the
+        harmonic load of a forced run; None for free motion (no load).
     """
 
     initial: float
     remaining: float
     viscous: float
     friction: float
+    work: float | None = None
+
+    @property
+    def supplied(self) -> float:
+        """``initial + work``: all the energy put in (``initial`` for free motion)."""
+        return self.initial + (self.work or 0.0)
 
     @property
     def residual(self) -> float:
-        """``initial - remaining - viscous - friction``."""
-        return self.initial - self.remaining - self.viscous - self.friction
+        """``initial + work - remaining - viscous - friction``."""
+        if self.work is None:
+            return self.initial - self.remaining - self.viscous - self.friction
+        return self.initial + self.work - self.remaining - self.viscous - self.friction
 
     @property
     def relative_residual(self) -> float:
-        """:attr:`residual` divided by :attr:`initial` (0 if nothing was stored)."""
-        return self.residual / self.initial if self.initial > 0 else 0.0
+        """:attr:`residual` divided by :attr:`supplied` (``initial + work``; 0 if nothing was put in)."""
+        return self.residual / self.supplied if self.supplied > 0 else 0.0
 
     def to_dict(self) -> dict:
-        """``initial``, ``remaining``, ``viscous``, ``friction`` (energy) and ``residual``."""
-        return {"initial": float(self.initial), "remaining": float(self.remaining), "viscous": float(self.viscous),
-                "friction": float(self.friction), "residual": float(self.residual)}
+        """``initial``, ``remaining``, ``viscous``, ``friction`` (energy), ``work`` (forced runs only) and ``residual``."""
+        out = {"initial": float(self.initial), "remaining": float(self.remaining), "viscous": float(self.viscous),
+               "friction": float(self.friction)}
+        if self.work is not None:
+            out["work"] = float(self.work)
+        out["residual"] = float(self.residual)
+        return out
 
 
 @dataclass(frozen=True)
@@ -142,6 +159,8 @@ class TimeResponse:
     diagnostics : dict
         Method-specific cost counters (exact: ``n_factorizations``,
         ``n_patterns``, ``n_fallback_phases``).
+    force : HarmonicForce or None
+        The external load ``F cos(omega t)`` of a forced run; None for free motion.
     """
 
     method: str
@@ -159,6 +178,7 @@ class TimeResponse:
     n_steps: int = 0
     wall_time_s: float = 0.0
     diagnostics: dict = field(default_factory=dict, compare=False)
+    force: HarmonicForce | None = None
 
     @property
     def n_events(self) -> int:

@@ -26,9 +26,12 @@ exact one is one loop.
 
 from __future__ import annotations
 
+import dataclasses
+
 from jointdyn import _face, _validate
+from jointdyn.forcing import HarmonicForce
 from jointdyn.modes import default_t_end
-from jointdyn.simulate._common import Recording
+from jointdyn.simulate._common import HarmonicLoad, Recording
 from jointdyn.simulate.base import Integrator
 from jointdyn.simulate.exact import Exact
 from jointdyn.simulate.rk4 import RK4
@@ -42,13 +45,15 @@ __all__ = ["METHODS", "Exact", "Integrator", "RK4", "Recording", "StuckModal", "
 
 
 def simulate(model: Model, t_end: float | None = None, method="exact", output_times=None, modes=None,
-             extrema_dofs="all", progress=None):
-    """Transient response of `model` released from its initial displacement.
+             extrema_dofs="all", progress=None, force=None):
+    """Transient response of `model` released from its initial displacement, free or under a harmonic load.
 
     The structure is pushed quasi-statically from rest to
     ``model.initial_displacement`` (sliders from
     :meth:`~jointdyn.structure.Structure.release_sliders`, NOTES.md §1) and
-    released with zero velocity at ``t = 0``.
+    released with zero velocity at ``t = 0``; with `force`, the load
+    ``F cos(omega t)`` acts from ``t = 0`` on (a zero initial displacement
+    starts the forced structure from rest).
 
     Parameters
     ----------
@@ -76,25 +81,38 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
         the time reached and `t_end` (exact) or the steps done and their
         total (rk4, stuck-modal); the library never draws (the command line
         shows a bar from it). None: no reports.
+    force : HarmonicForce or None
+        External load ``F cos(omega t)`` (force; :class:`~jointdyn.forcing.HarmonicForce`
+        with `omega` set, rad/time), the time origin at the release. None
+        (default): free motion. Every method takes it: exact (each phase
+        gains its particular solution, switches still located to
+        round-off), stuck-modal (the particular solution of the stuck
+        system), rk4 (the load in the right-hand side). The steady state's
+        first harmonic: :meth:`~jointdyn.results.TimeResponse.steady_state`.
 
     Returns
     -------
     TimeResponse
         Extrema per DOF (``0 < t <= t_end``), stick/slip events, energy
-        account, rest position (if no joint can slip again), optional
-        history. The exact method also attaches ``result.diagnostics``, a dict of
+        account (with the load's work when forced), rest position (if no
+        joint can slip again; None when forced), optional history, the
+        load. The exact method also attaches ``result.diagnostics``, a dict of
         cost counters (``n_factorizations``: pattern decompositions computed,
-        ``n_patterns``, ``n_fallback_phases``).
+        ``n_patterns``, ``n_fallback_phases``; forced: ``t_certified``, the
+        time from which no joint can slip again, or None).
 
     Raises
     ------
     TypeError
         If a joint is not a Jenkins joint (a measured joint has only a
-        describing function), `method` is not a method or `progress` not
-        callable.
+        describing function), `method` is not a method, `progress` not
+        callable or `force` not a HarmonicForce.
     ValueError
         For a non-positive `t_end`, an unknown method name, badly shaped
-        `output_times` / `modes`, or a run whose predicted work exceeds the
+        `output_times` / `modes`, a `force` without `omega` or naming an
+        unknown DOF, forcing at an undamped natural frequency of a
+        stick/slip pattern met (no periodic particular solution; the message
+        names both frequencies), or a run whose predicted work exceeds the
         method's bound (``max_steps`` of rk4 and stuck-modal, ``max_extrema``
         of exact when nothing damps the motion) or, for rk4, a step beyond
         its stability limit; the message names the option that raises it.
@@ -106,7 +124,11 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
     -----
     Equation of motion (NOTES.md §1, paper Eq. 1 for one DOF)::
 
-        M x'' + C x' + K x = - sum_j b_j f_j,   f_j = k_j (b_j @ x - y_j),  |f_j| <= muN_j
+        M x'' + C x' + K x = - sum_j b_j f_j + F cos(omega t),   f_j = k_j (b_j @ x - y_j),  |f_j| <= muN_j
+
+    (``F = 0`` without `force`). Energy: ``initial + work = remaining +
+    viscous + friction``, ``work = integral_0^t_end F^T v cos(omega t) dt``
+    (:class:`~jointdyn.results.EnergyAccount`).
     """
     if not isinstance(model, Model):
         raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
@@ -116,9 +138,24 @@ def simulate(model: Model, t_end: float | None = None, method="exact", output_ti
     recording = Recording.of(model.structure, t_end, output_times, modes, extrema_dofs)
     if progress is not None and not callable(progress):
         raise TypeError(f"`progress` must be a callable progress(done, total) or None, got {type(progress).__name__}")
-    if progress is None:
-        return solver.integrate(model, t_end, recording)
-    return solver.integrate(model, t_end, recording, progress=progress)
+    options = {} if progress is None else {"progress": progress}
+    if force is None:
+        return solver.integrate(model, t_end, recording, **options)
+    load = _load(force, model.structure)
+    response = solver.integrate(model, t_end, recording, force=load, **options)
+    return dataclasses.replace(response, force=force)
+
+
+def _load(force, structure) -> HarmonicLoad:
+    """The validated `force` as the load of a run on `structure`."""
+    if not isinstance(force, HarmonicForce):
+        raise TypeError(f"`force` must be a HarmonicForce or None, got {type(force).__name__}")
+    if force.omega is None:
+        raise ValueError("`force` needs its `omega` (rad/time) for a time integration: HarmonicForce(..., omega=W)")
+    try:
+        return HarmonicLoad.of(force, structure)
+    except ValueError as error:
+        raise ValueError(f"`force`: {error}") from None
 
 
 _face.make_callable(__name__, simulate)

@@ -3,6 +3,7 @@
 - :class:`Recording`: what a run records besides extrema and energy (the
   time history, the modes whose coordinates are tracked, the DOFs whose
   extrema are located), validated once by :func:`jointdyn.simulate.simulate`;
+- :class:`HarmonicLoad`: the external load ``F cos(omega t)`` of a forced run;
 - :func:`decouple` / :func:`project`: internal coordinates ``x = offset +
   basis @ eta`` without the motions nothing acts on (and, for a reduced
   basis, a Galerkin projection), as :class:`Coordinates`;
@@ -14,6 +15,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -123,11 +125,48 @@ def _extrema_dofs(structure: Structure, extrema_dofs) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------
+# external load
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class HarmonicLoad:
+    """The external load ``f(t) = F cos(omega t)`` of a forced run, in the coordinates of one structure.
+
+    Attributes
+    ----------
+    omega : float
+        Angular frequency (rad/time), > 0.
+    vector : ndarray, shape (n,)
+        Amplitude ``F`` (force), one entry per coordinate.
+
+    Notes
+    -----
+    The time origin is absolute: a phase starting at ``t0`` sees
+    ``F cos(omega (t0 + tau))``.
+    """
+
+    omega: float
+    vector: np.ndarray
+
+    @classmethod
+    def of(cls, force, structure: Structure) -> "HarmonicLoad":
+        """The load of a :class:`~jointdyn.forcing.HarmonicForce` (with `omega` set) on `structure`."""
+        return cls(float(force.omega), np.array(force.vector(structure.dof_names), dtype=float))
+
+    def projected(self, basis) -> "HarmonicLoad":
+        """The generalised load ``basis^T F`` on coordinates ``x = basis @ eta``."""
+        return HarmonicLoad(self.omega, np.asarray(basis).T @ self.vector)
+
+    def at(self, time) -> np.ndarray:
+        """``F cos(omega t)`` (force) at scalar `time`."""
+        return self.vector * math.cos(self.omega * time)
+
+
+# --------------------------------------------------------------------------
 # coordinates
 # --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Coordinates:
-    """Internal coordinates ``x = offset + basis @ eta`` of a run.
+    """Internal coordinates ``x = offset + basis @ eta (+ rigid motion)`` of a run.
 
     Attributes
     ----------
@@ -138,40 +177,93 @@ class Coordinates:
         The structure in the internal coordinates (Galerkin projection).
     x0 : ndarray, shape (n,)
         The release in internal coordinates.
+    load : HarmonicLoad or None
+        The external load in internal coordinates (``basis^T F``); None for free motion.
+    rigid : ndarray or None, shape (n_dof,)
+        Amplitude ``a`` (length) of the forced motion of the decoupled
+        directions, ``a (1 - cos(omega t))`` (see :func:`decouple`); None if
+        the load does not act on them.
     """
 
     basis: np.ndarray
     offset: np.ndarray
     structure: Structure
     x0: np.ndarray
+    load: HarmonicLoad | None = None
+    rigid: np.ndarray | None = None
 
     def physical(self, eta) -> np.ndarray:
         """``offset + basis @ eta`` (length); `eta` shape (n,) or (n, n_times)."""
         eta = np.asarray(eta)
         return (self.offset[:, None] if eta.ndim == 2 else self.offset) + self.basis @ eta
 
+    def rigid_motion(self, time):
+        """``(x_r, v_r)``: the forced motion of the decoupled directions at `time` (scalar or (n_times,)).
+
+        ``x_r = a (1 - cos(omega t))``, ``v_r = a omega sin(omega t)``; shapes
+        (n_dof,) or (n_dof, n_times); zeros without it.
+        """
+        t = np.asarray(time, dtype=float)
+        shape = (self.offset.size,) + t.shape
+        if self.rigid is None:
+            return np.zeros(shape), np.zeros(shape)
+        omega = self.load.omega
+        return (np.multiply.outer(self.rigid, 1.0 - np.cos(omega * t)),
+                np.multiply.outer(self.rigid * omega, np.sin(omega * t)))
+
+    def rigid_energy(self, mass, force, time) -> tuple[float, float]:
+        """``(kinetic energy, work of the load)`` of the decoupled directions at scalar `time` (energy).
+
+        `mass` and `force` (the amplitude ``F``) are the physical ones. Both
+        equal ``0.5 (F @ a) sin^2(omega t)``; they are evaluated separately,
+        as ``0.5 v_r^T M v_r`` and ``integral_0^t F^T v_r cos(omega s) ds``.
+        """
+        if self.rigid is None:
+            return 0.0, 0.0
+        _, velocity = self.rigid_motion(time)
+        kinetic = 0.5 * float(velocity @ mass @ velocity)
+        work = 0.5 * float(force @ self.rigid) * math.sin(self.load.omega * time) ** 2
+        return kinetic, work
+
 
 def _symmetric(matrix):
     return 0.5 * (matrix + matrix.T)
 
 
-def decouple(structure: Structure, x0) -> Coordinates:
+def decouple(structure: Structure, x0, load: HarmonicLoad | None = None) -> Coordinates:
     """Internal coordinates without the motions that nothing acts on.
 
     Directions ``u`` with ``K u = C u = 0`` and ``b_j @ u = 0`` for every
     joint (undamped rigid-body modes that the joints cannot load) are
-    decoupled: ``u^T M x'' = 0``, so with zero initial velocity their
-    mass-weighted coordinate keeps its initial value. Writing
+    decoupled: ``u^T M x'' = u^T f(t)``, so with zero initial velocity and
+    no load their mass-weighted coordinate keeps its initial value. Writing
     ``x = offset + Q eta`` with ``Q`` spanning the mass-orthogonal
     complement leaves a structure without such modes, whose phases are not
     defective (otherwise every phase of a free-free structure would need
     the matrix-exponential path).
+
+    Parameters
+    ----------
+    structure : Structure
+    x0 : array_like, shape (n_dof,)
+        Release (length), at rest.
+    load : HarmonicLoad or None
+        External load ``F cos(omega t)`` (physical coordinates); the
+        internal structure gets ``Q^T F``.
 
     Notes
     -----
     ``K``, ``C`` and ``B^T B`` are positive semi-definite, so the free
     directions are the null space of their (scaled) sum; a Cholesky
     factorisation proves the common case of none at once.
+
+    Under a load, with ``U`` spanning the free directions, their motion
+    from rest is ``x_r(t) = a (1 - cos(omega t))`` with
+    ``a = U (U^T M U)^-1 U^T F / omega^2``: it solves
+    ``U^T M x_r'' = U^T F cos(omega t)`` and is mass-orthogonal to ``Q``, so
+    it neither loads nor is loaded by the internal coordinates (its mean is
+    shifted by ``a``; it does not drift, since a cosine load from rest has
+    zero mean impulse).
     """
     n = structure.n_dof
     x0 = np.array(x0, dtype=float)
@@ -180,7 +272,7 @@ def decouple(structure: Structure, x0) -> Coordinates:
     for block in (structure.stiffness, structure.damping, b.T @ b):
         if block.size and np.any(block):
             total += block / np.max(np.abs(block))
-    identity = Coordinates(np.eye(n), np.zeros(n), structure, x0)
+    identity = Coordinates(np.eye(n), np.zeros(n), structure, x0, load=load)
     try:
         pivots = np.diag(np.linalg.cholesky(total)) ** 2
         if np.min(pivots) > 1e-10 * np.max(np.diag(total)):
@@ -191,7 +283,12 @@ def decouple(structure: Structure, x0) -> Coordinates:
     free = vectors[:, values <= 1e-10 * max(float(values[-1]), 0.0)]
     if free.shape[1] == 0 or free.shape[1] == n:
         return identity
-    return project(structure, _lazy.linalg().null_space(free.T @ structure.mass), x0)
+    coordinates = project(structure, _lazy.linalg().null_space(free.T @ structure.mass), x0)
+    if load is None:
+        return coordinates
+    rigid = free @ np.linalg.solve(free.T @ structure.mass @ free, free.T @ load.vector) / load.omega**2
+    return dataclasses.replace(coordinates, load=load.projected(coordinates.basis),
+                               rigid=rigid if np.any(rigid) else None)
 
 
 def project(structure: Structure, basis, x0) -> Coordinates:

@@ -14,11 +14,18 @@ integrators need: the joint data as arrays, the stored energy, and the
 "no joint can slip again" certificate of the all-stuck system
 (:class:`StuckEquilibrium`).
 
+Under an external load ``F cos(omega t)`` each phase's solution gains the
+particular solution ``Re(X e^{i omega t})``,
+``X = (K_p - omega^2 M + i omega C)^-1 F`` (:func:`particular_amplitude`,
+:class:`HarmonicPart`); the homogeneous part starts from the state minus
+the particular one, so everything stays a sum of exponentials.
+
 Units are the user's consistent set throughout.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +41,96 @@ EPS = float(np.finfo(float).eps)
 #: the matrix-exponential path is used (defective or nearly defective ``A``:
 #: critical damping, undamped rigid-body modes).
 CONDITION_LIMIT = 100.0
+
+#: Harmonic forcing is refused as resonant when the smallest singular value
+#: of the mass-normalised impedance ``L^-1 (K_p - omega^2 M + i omega C) L^-T``
+#: is below this fraction of ``omega^2``: for an undamped mode, a relative
+#: distance ``|omega_r^2 - omega^2| / omega^2`` below it (the particular
+#: solution's round-off would be about ``eps`` over it).
+RESONANCE_TOLERANCE = 1e-9
+
+
+class ResonanceError(ValueError):
+    """Harmonic forcing at an undamped natural frequency of a stick/slip pattern (no periodic particular solution)."""
+
+
+def particular_amplitude(mass_factor, damping, stiffness, load, omega: float, what: str = "the structure"):
+    """The particular solution's amplitude ``X`` of ``M x'' + C x' + K_p x = F cos(omega t)`` (complex, length).
+
+    Parameters
+    ----------
+    mass_factor : ndarray, shape (n, n)
+        Lower Cholesky factor ``L`` of the mass matrix.
+    damping, stiffness : ndarray, shape (n, n)
+        ``C`` and ``K_p``.
+    load : ndarray, shape (n,)
+        ``F`` (force).
+    omega : float
+        Angular frequency (rad/time), > 0.
+    what : str
+        The system, for the message (e.g. the pattern's stuck joints).
+
+    Returns
+    -------
+    ndarray, complex, shape (n,)
+        ``X`` with ``x_p(t) = Re(X exp(i omega t))``.
+
+    Raises
+    ------
+    ResonanceError
+        (a ValueError) If ``omega`` is an undamped natural frequency of the
+        system to within :data:`RESONANCE_TOLERANCE`: there the response
+        grows secularly and has no periodic particular solution. The message
+        names `omega` and the mode's frequency.
+
+    Notes
+    -----
+    ``(K_p - omega^2 M + i omega C) X = F``, solved in mass-normalised
+    coordinates ``Z = L^-1 (K_p - omega^2 M + i omega C) L^-T``,
+    ``X = L^-T Z^-1 L^-1 F``; the resonance test is on the singular values
+    of ``Z``.
+    """
+    n = mass_factor.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=complex)
+    inverse = np.linalg.inv(mass_factor)
+    impedance = inverse @ (stiffness - omega**2 * (mass_factor @ mass_factor.T) + 1j * omega * damping) @ inverse.T
+    u, singular, vh = np.linalg.svd(impedance)
+    if singular[-1] <= RESONANCE_TOLERANCE * omega**2:
+        mode = vh[-1].conj()
+        k_tilde = inverse @ stiffness @ inverse.T
+        frequency = math.sqrt(max(float(np.real(mode.conj() @ k_tilde @ mode)), 0.0))
+        raise ResonanceError(
+            f"harmonic forcing at omega = {omega:.10g} rad/time resonates with an undamped mode of {what} "
+            f"(natural frequency {frequency:.10g} rad/time, nothing damps it): the response grows without a "
+            f"periodic particular solution; add damping to that mode or choose another `omega`"
+        )
+    reduced = inverse @ np.asarray(load, dtype=float)
+    return inverse.T @ (vh.conj().T @ ((u.conj().T @ reduced) / singular))
+
+
+@dataclass(frozen=True)
+class HarmonicPart:
+    """The particular solution of one pattern under ``F cos(omega t)``.
+
+    Attributes
+    ----------
+    omega : float
+        Angular frequency (rad/time).
+    load : ndarray, shape (n,)
+        ``F`` (force).
+    amplitude : ndarray, complex, shape (n,)
+        ``X`` (length): ``x_p(t) = Re(X exp(i omega t))``, absolute time.
+    rows : ndarray, complex, shape (n_rows,)
+        Amplitude of the observed rows' harmonic part (``L X`` plus any
+        harmonic motion outside the coordinates, such as the forced
+        decoupled directions).
+    """
+
+    omega: float
+    load: np.ndarray
+    amplitude: np.ndarray
+    rows: np.ndarray
 
 
 def stored_energy(structure, joints: JointElements, displacement, velocity, forces) -> float:
@@ -81,6 +178,13 @@ class StuckEquilibrium:
 
     The certificate needs ``K_s`` positive definite; :attr:`available` is
     False otherwise (free structures).
+
+    Under ``F cos(omega t)`` (:meth:`forced`) the motion is taken about
+    ``x_p + Re(X_s e^{i omega t})`` (``X_s`` the all-stuck particular
+    amplitude): the deviation obeys the free all-stuck equation, so its
+    energy does not grow, and the joint force is bounded by
+    ``|f_j(x_p)| + k_j |b_j @ X_s| + k_j |b_j @ u|``; the margin
+    ``muN_j - |f_j(x_p)|`` loses ``k_j |b_j @ X_s|``.
     """
 
     #: Relative slack on the energy test. At a stick event of an SDF system
@@ -101,6 +205,13 @@ class StuckEquilibrium:
             b = joints.connections
             kinv_b = _lazy.linalg().cho_solve(self._factor, b.T) if joints.n_elements else np.zeros((len(stiffness), 0))
             self._b_kinv_b = np.einsum("ji,ij->j", b, kinv_b)
+        self._harmonic = None
+
+    def forced(self, omega: float, amplitude) -> None:
+        """Certify about the forced all-stuck motion: `amplitude` ``X_s`` (complex, length) at `omega` (rad/time)."""
+        amplitude = np.asarray(amplitude, dtype=complex)
+        joints = self._joints
+        self._harmonic = (float(omega), amplitude, joints.stiffness * np.abs(joints.connections @ amplitude))
 
     def equilibrium(self, sliders) -> np.ndarray:
         """``x_p`` for the given slider positions (length)."""
@@ -108,17 +219,24 @@ class StuckEquilibrium:
         load = joints.connections.T @ (joints.stiffness * sliders)
         return _lazy.linalg().cho_solve(self._factor, load)
 
-    def certify(self, displacement, velocity, sliders):
-        """``x_p`` if no joint can slip again from this all-stuck state, else None."""
+    def certify(self, displacement, velocity, sliders, time: float = 0.0):
+        """``x_p`` if no joint can slip again from this all-stuck state (at `time`, for a forced run), else None."""
         if not self.available:
             return None
         x_p = self.equilibrium(sliders)
         u = displacement - x_p
+        if self._harmonic is not None:
+            omega, amplitude, _ = self._harmonic
+            rotated = amplitude * complex(math.cos(omega * time), math.sin(omega * time))
+            u = u - np.real(rotated)
+            velocity = velocity - np.real(1j * omega * rotated)
         energy = 0.5 * float(u @ self.stiffness @ u) + 0.5 * float(velocity @ self._mass @ velocity)
         joints = self._joints
         if joints.n_elements == 0:
             return x_p
         margin = joints.slip_force - np.abs(joints.forces(x_p, sliders))
+        if self._harmonic is not None:
+            margin = margin - self._harmonic[2]
         if np.any(margin < 0.0):
             return None
         bound = margin**2 / (2.0 * joints.stiffness**2 * self._b_kinv_b)
@@ -234,6 +352,9 @@ class PhaseStart:
     the eigenvalues away from zero.
     Expm path: `q0` is the augmented initial state; `boundaries` caches the
     state at multiples of the propagation chunk.
+    Forced: `harmonic` is ``exp(i omega t0)`` (the phase's start on the
+    forcing's clock); the homogeneous part starts from the state minus the
+    particular solution there. None for a phase without forcing.
     """
 
     q0: np.ndarray
@@ -242,6 +363,7 @@ class PhaseStart:
     u: np.ndarray | None = None
     w: np.ndarray | None = None
     boundaries: list | None = None
+    harmonic: complex | None = None
 
 
 class _PropagatorBase:
@@ -255,15 +377,86 @@ class _PropagatorBase:
 
     kind = ""
     condition = 1.0
+    #: The pattern's particular solution under harmonic forcing (:meth:`add_harmonic`), or None.
+    harmonic = None
 
     def __init__(self, mapping: _Mapping, eigenvalues):
         self.mapping = mapping
         self.n = mapping.n
         imag = np.abs(np.imag(eigenvalues))
-        #: Highest oscillation frequency ``max |Im lambda|`` (rad/time).
+        #: Highest oscillation frequency ``max |Im lambda|`` (rad/time); the forcing's too when forced.
         self.max_frequency = float(np.max(imag)) if imag.size else 0.0
-        #: Fastest rate ``max |lambda|`` (1/time): oscillation or decay.
+        #: Fastest rate ``max |lambda|`` (1/time): oscillation or decay; the forcing's too when forced.
         self.max_rate = float(np.max(np.abs(eigenvalues))) if imag.size else 0.0
+
+    # -- harmonic forcing ------------------------------------------------------
+    def add_harmonic(self, harmonic: HarmonicPart, damping) -> None:
+        """Make the phases of this propagator forced by ``F cos(omega t)`` (see :class:`HarmonicPart`).
+
+        With ``a = i omega X`` (so ``v_p = Re(a e^{i omega t})``) the energy
+        terms that need only the particular solution are prepared here.
+        """
+        self.harmonic = harmonic
+        omega = harmonic.omega
+        self.max_frequency = max(self.max_frequency, omega)
+        self.max_rate = max(self.max_rate, omega)
+        a = 1j * omega * harmonic.amplitude
+        self._h_ca = damping @ a  # C a
+        self._h_aca = complex(a @ damping @ a)  # a^T C a
+        self._h_ahca = float(np.real(a.conj() @ damping @ a))  # a^H C a
+        self._h_fa = complex(harmonic.load @ a)  # F^T a
+        self._h_damped = bool(np.any(damping != 0.0))
+
+    def _particular_start(self, displacement, velocity, t0):
+        """``(x0 - x_p(t0), v0 - v_p(t0), exp(i omega t0))``: the homogeneous part's start."""
+        omega = self.harmonic.omega
+        g = complex(math.cos(omega * t0), math.sin(omega * t0))
+        rotated = self.harmonic.amplitude * g
+        return displacement - np.real(rotated), velocity - np.real(1j * omega * rotated), g
+
+    def _harmonic_factor(self, phase, t, order):
+        """``(i omega)^order exp(i omega t0) exp(i omega t)`` at phase-local `t` (array)."""
+        omega = self.harmonic.omega
+        return (1j * omega) ** order * phase.harmonic * np.exp(1j * omega * np.asarray(t, dtype=float))
+
+    def _harmonic_rows(self, phase, t, order, rows):
+        """The harmonic part of ``observe``: shape (len(rows), len(t))."""
+        factor = self._harmonic_factor(phase, np.reshape(t, -1), order)
+        return np.real(np.atleast_1d(self.harmonic.rows[rows])[:, None] * factor[None, :])
+
+    def _harmonic_states(self, phase, t):
+        """The particular solution's ``(x, v)`` at phase-local times `t`, each (n, len(t))."""
+        amplitude = self.harmonic.amplitude[:, None]
+        return (np.real(amplitude * self._harmonic_factor(phase, t, 0)[None, :]),
+                np.real(amplitude * self._harmonic_factor(phase, t, 1)[None, :]))
+
+    def _harmonic_energy(self, phase, tau, homogeneous):
+        """``(viscous, work)`` terms of a forced phase beyond the homogeneous viscous integral (energy).
+
+        `homogeneous` is ``integral_0^tau v_h(s) exp(i omega s) ds`` (complex, (n,)) of
+        the homogeneous velocity ``v_h``. With ``g = exp(i omega t0)``::
+
+            viscous += 2 Re(g (C a)^T int) + 0.5 a^H C a tau + 0.5 Re(g^2 a^T C a phi(2 i omega, tau))
+            work     = Re(g F^T int)        + 0.5 Re(F^T a) tau + 0.5 Re(g^2 F^T a phi(2 i omega, tau))
+        """
+        omega = self.harmonic.omega
+        g = phase.harmonic
+        twice = 2j * omega
+        phi2 = complex(np.expm1(twice * tau) / twice)
+        g2 = g * g
+        work = (float(np.real(g * (self.harmonic.load @ homogeneous))) + 0.5 * float(np.real(self._h_fa)) * tau
+                + 0.5 * float(np.real(g2 * self._h_fa * phi2)))
+        viscous = 0.0
+        if self._h_damped:
+            viscous = (2.0 * float(np.real(g * (self._h_ca @ homogeneous))) + 0.5 * self._h_ahca * tau
+                       + 0.5 * float(np.real(g2 * self._h_aca * phi2)))
+        return viscous, work
+
+    def work(self, phase, tau) -> float:
+        """``integral_0^tau F^T v cos(omega (t0 + t)) dt`` (energy), the work of the load in the phase; 0 unforced."""
+        if phase.harmonic is None or tau <= 0.0:
+            return 0.0
+        return self._harmonic_energy(phase, tau, self._homogeneous_integral(phase, tau))[1]
 
     def observe_many(self, phase, t, requests):
         """Several ``(order, rows)`` observations at the same times."""
@@ -300,6 +493,11 @@ class EigenPropagator(_PropagatorBase):
 
     Its round-off grows like ``cond(W)^2`` (near-equal eigenvalues make
     large cancelling terms), hence the low :data:`CONDITION_LIMIT`.
+
+    Forced (:meth:`add_harmonic`): ``x`` gains ``Re(X g e^{i omega t})``
+    (``g = e^{i omega t0}``) and ``q0`` is that of the state minus it; the
+    integral of the homogeneous velocity against ``e^{i omega t}``, needed
+    by the viscous and work integrals, is ``X (d o phi(lambda + i omega, tau))``.
     """
 
     kind = "eigen"
@@ -319,8 +517,12 @@ class EigenPropagator(_PropagatorBase):
         self._small = np.abs(eigenvalues) <= 1e-3 * self.max_rate
         self._any_small = bool(np.any(self._small))
 
-    def start(self, displacement, velocity, force) -> PhaseStart:
+    def start(self, displacement, velocity, force, t0: float = 0.0) -> PhaseStart:
+        """The phase from `displacement`, `velocity` under the constant pattern force `force`, at time `t0`."""
         m = self.mapping
+        g = None
+        if self.harmonic is not None:
+            displacement, velocity, g = self._particular_start(displacement, velocity, t0)
         forcing = np.concatenate([np.zeros(self.n), m.forcing(force)])
         q0 = self.inverse @ m.state(displacement, velocity)
         h = self.inverse @ forcing
@@ -331,7 +533,11 @@ class EigenPropagator(_PropagatorBase):
         w = np.zeros_like(q0)
         u[big] = q0[big] + h[big] / lam[big]
         w[big] = -h[big] / lam[big]
-        return PhaseStart(q0=q0, h=h, d=lam * q0 + h, u=u, w=w)
+        return PhaseStart(q0=q0, h=h, d=lam * q0 + h, u=u, w=w, harmonic=g)
+
+    def _homogeneous_integral(self, phase, tau):
+        """``integral_0^tau v_h(s) exp(i omega s) ds`` of the homogeneous velocity, closed form (n,)."""
+        return self.displacement_part @ (phase.d * _phi(self.eigenvalues + 1j * self.harmonic.omega, tau))
 
     def _exponentials(self, t):
         t = np.asarray(t, dtype=float).reshape(1, -1)
@@ -352,11 +558,17 @@ class EigenPropagator(_PropagatorBase):
 
     def observe(self, phase, t, order, rows=slice(None)):
         e, tt = self._exponentials(t)
-        return np.real(self.rows[rows] @ self._coefficients(phase, e, tt, order))
+        out = np.real(self.rows[rows] @ self._coefficients(phase, e, tt, order))
+        if phase.harmonic is not None:
+            out = out + self._harmonic_rows(phase, t, order, rows)
+        return out
 
     def observe_many(self, phase, t, requests):
         e, tt = self._exponentials(t)
-        return [np.real(self.rows[rows] @ self._coefficients(phase, e, tt, order)) for order, rows in requests]
+        out = [np.real(self.rows[rows] @ self._coefficients(phase, e, tt, order)) for order, rows in requests]
+        if phase.harmonic is not None:
+            out = [o + self._harmonic_rows(phase, t, order, rows) for o, (order, rows) in zip(out, requests)]
+        return out
 
     def observe_pairs(self, phase, t, order, rows):
         """Derivative `order` of row ``rows[k]`` at time ``t[k]``, for each k.
@@ -367,10 +579,17 @@ class EigenPropagator(_PropagatorBase):
         e, tt = self._exponentials(t)
         selected = self.rows[rows].T
         if isinstance(order, tuple):
-            return tuple(
-                np.real(np.sum(selected * self._coefficients(phase, e, tt, k), axis=0)) for k in order
-            )
-        return np.real(np.sum(selected * self._coefficients(phase, e, tt, order), axis=0))
+            out = tuple(np.real(np.sum(selected * self._coefficients(phase, e, tt, k), axis=0)) for k in order)
+            if phase.harmonic is not None:
+                out = tuple(o + self._harmonic_pairs(phase, t, k, rows) for o, k in zip(out, order))
+            return out
+        out = np.real(np.sum(selected * self._coefficients(phase, e, tt, order), axis=0))
+        if phase.harmonic is not None:
+            out = out + self._harmonic_pairs(phase, t, order, rows)
+        return out
+
+    def _harmonic_pairs(self, phase, t, order, rows):
+        return np.real(self.harmonic.rows[rows] * self._harmonic_factor(phase, t, order))
 
     def observe_scalar(self, phase, t, order, row) -> float:
         lam = self.eigenvalues
@@ -382,22 +601,31 @@ class EigenPropagator(_PropagatorBase):
                 coefficients[s] = e[s] * phase.q0[s] + _phi(lam[s], t) * phase.h[s]
         else:
             coefficients = e * phase.d * lam ** (order - 1)
-        return float(np.real(self.rows[row] @ coefficients))
+        value = float(np.real(self.rows[row] @ coefficients))
+        if phase.harmonic is not None:
+            value += float(np.real(self.harmonic.rows[row] * self._harmonic_factor(phase, t, order)))
+        return value
 
     def states(self, phase, t):
         """``(x, v)``, each shape (n, len(t)), at phase-local times `t`."""
         e, tt = self._exponentials(t)
         x = np.real(self.displacement_part @ self._coefficients(phase, e, tt, 0))
         v = np.real(self.displacement_part @ self._coefficients(phase, e, tt, 1))
+        if phase.harmonic is not None:
+            xp, vp = self._harmonic_states(phase, np.reshape(t, -1))
+            x, v = x + xp, v + vp
         return x, v
 
     def viscous(self, phase, tau) -> float:
-        """``integral_0^tau v^T C v dt`` (energy), closed form."""
-        if not self._damped or tau <= 0.0:
+        """``integral_0^tau v^T C v dt`` (energy), closed form (forced: with the particular solution)."""
+        if tau <= 0.0 or not (self._damped or (phase.harmonic is not None and self._h_damped)):
             return 0.0
         lam = self.eigenvalues
         weights = self.gram * _phi(lam[:, None] + lam[None, :], tau)
-        return float(np.real(phase.d @ weights @ phase.d))
+        total = float(np.real(phase.d @ weights @ phase.d))
+        if phase.harmonic is not None:
+            total += self._harmonic_energy(phase, tau, self._homogeneous_integral(phase, tau))[0]
+        return total
 
     def decay_bound(self, phase, t) -> float:
         """Bound on ``max_i |x_i(t) - x_i(inf)|`` for a nonsingular ``K_p`` (length)."""
@@ -421,6 +649,12 @@ class ExpmPropagator(_PropagatorBase):
     ``integral_0^h expm(A3 s)^T Q expm(A3 s) ds = F22^T F12``, applied on
     pieces with ``h <= 2 H`` so that the growing ``expm(-A3^T h)`` never
     costs accuracy.
+
+    Forced (:meth:`add_harmonic`): the particular solution is added as on
+    the eigen path; the integral of the homogeneous velocity against
+    ``e^{i omega t}`` is, on each piece, ``Psi(h) s(t_k)`` with
+    ``Psi(h) = integral_0^h expm((A3 + i omega I) s) ds`` (the top-right
+    block of ``expm([[A3 + i omega I, I], [0, 0]] h)``).
     """
 
     kind = "expm"
@@ -442,10 +676,38 @@ class ExpmPropagator(_PropagatorBase):
         self._step = _lazy.linalg().expm(self.a3 * self.chunk)
         self._van_loan = {}
 
-    def start(self, displacement, velocity, force) -> PhaseStart:
+    def start(self, displacement, velocity, force, t0: float = 0.0) -> PhaseStart:
+        """The phase from `displacement`, `velocity` under the constant pattern force `force`, at time `t0`."""
         m = self.mapping
+        g = None
+        if self.harmonic is not None:
+            displacement, velocity, g = self._particular_start(displacement, velocity, t0)
         state = np.concatenate([m.state(displacement, velocity), m.forcing(force)])
-        return PhaseStart(q0=state, boundaries=[state])
+        return PhaseStart(q0=state, boundaries=[state], harmonic=g)
+
+    def _homogeneous_integral(self, phase, tau):
+        """``integral_0^tau v_h(s) exp(i omega s) ds`` of the homogeneous velocity, on pieces (n,)."""
+        pieces = max(1, int(np.ceil(tau / (2.0 * self.chunk))))
+        h = tau / pieces
+        starts = self._augmented(phase, h * np.arange(pieces))
+        omega = self.harmonic.omega
+        combined = self._psi(h) @ (starts @ np.exp(1j * omega * h * np.arange(pieces)))
+        n = self.n
+        m = self.mapping
+        return m.to_physical @ (m.scale * combined[n : 2 * n])
+
+    def _psi(self, h):
+        cache = self.__dict__.setdefault("_psi_cache", {})
+        key = float(h)
+        if key not in cache:
+            size = self.a3.shape[0]
+            block = np.zeros((2 * size, 2 * size), dtype=complex)
+            block[:size, :size] = self.a3 + 1j * self.harmonic.omega * np.eye(size)
+            block[:size, size:] = np.eye(size)
+            if len(cache) > 64:
+                cache.clear()
+            cache[key] = _lazy.linalg().expm(block * h)[:size, size:]
+        return cache[key]
 
     def _augmented(self, phase, t):
         """Augmented states, shape (3n, len(t))."""
@@ -466,11 +728,17 @@ class ExpmPropagator(_PropagatorBase):
         return states
 
     def observe(self, phase, t, order, rows=slice(None)):
-        return self.rows_x[rows] @ self._derivative(self._augmented(phase, t), order)
+        out = self.rows_x[rows] @ self._derivative(self._augmented(phase, t), order)
+        if phase.harmonic is not None:
+            out = out + self._harmonic_rows(phase, t, order, rows)
+        return out
 
     def observe_many(self, phase, t, requests):
         states = self._augmented(phase, t)
-        return [self.rows_x[rows] @ self._derivative(states, order) for order, rows in requests]
+        out = [self.rows_x[rows] @ self._derivative(states, order) for order, rows in requests]
+        if phase.harmonic is not None:
+            out = [o + self._harmonic_rows(phase, t, order, rows) for o, (order, rows) in zip(out, requests)]
+        return out
 
     def observe_pairs(self, phase, t, order, rows):
         """Derivative `order` (int or tuple of ints) of row ``rows[k]`` at ``t[k]``."""
@@ -485,13 +753,20 @@ class ExpmPropagator(_PropagatorBase):
                 level += 1
             out.append((k, np.sum(selected * current, axis=0)))
         lookup = dict(out)
+        if phase.harmonic is not None:
+            lookup = {k: value + np.real(self.harmonic.rows[rows] * self._harmonic_factor(phase, t, k))
+                      for k, value in lookup.items()}
         return tuple(lookup[k] for k in orders) if isinstance(order, tuple) else lookup[order]
 
     def states(self, phase, t):
         s = self._augmented(phase, t)
         n = self.n
         m = self.mapping
-        return m.to_physical @ s[:n], m.to_physical @ (m.scale[:, None] * s[n : 2 * n])
+        x, v = m.to_physical @ s[:n], m.to_physical @ (m.scale[:, None] * s[n : 2 * n])
+        if phase.harmonic is not None:
+            xp, vp = self._harmonic_states(phase, np.atleast_1d(np.asarray(t, dtype=float)))
+            x, v = x + xp, v + vp
+        return x, v
 
     def _gramian(self, h):
         key = float(h)
@@ -509,13 +784,16 @@ class ExpmPropagator(_PropagatorBase):
         return self._van_loan[key]
 
     def viscous(self, phase, tau) -> float:
-        """``integral_0^tau v^T C v dt`` (energy), Van Loan on pieces."""
+        """``integral_0^tau v^T C v dt`` (energy), Van Loan on pieces (forced: with the particular solution)."""
         if not self._damped or tau <= 0.0:
             return 0.0
         pieces = max(1, int(np.ceil(tau / (2.0 * self.chunk))))
         h = tau / pieces
         starts = self._augmented(phase, h * np.arange(pieces))
-        return float(np.einsum("ik,ij,jk->", starts, self._gramian(h), starts))
+        total = float(np.einsum("ik,ij,jk->", starts, self._gramian(h), starts))
+        if phase.harmonic is not None:
+            total += self._harmonic_energy(phase, tau, self._homogeneous_integral(phase, tau))[0]
+        return total
 
     def decay_bound(self, phase, t) -> float:
         """Deviation of the state from its equilibrium at `t` (length), nonsingular ``K_p``."""

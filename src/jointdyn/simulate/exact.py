@@ -119,7 +119,33 @@ class Exact(Integrator):
     **Decoupled motion.** Directions that no stiffness, damper or joint acts
     on (undamped rigid-body modes of a free structure) keep their initial
     value and are removed before integrating, so that free-free structures
-    stay on the eigen path.
+    stay on the eigen path. Under a load they move as
+    ``a (1 - cos(omega t))`` (:func:`jointdyn.simulate._common.decouple`),
+    added to the signals, the history and the energy account.
+
+    **Harmonic forcing** (``force`` of :func:`~jointdyn.simulate.simulate`).
+    With ``F cos(omega t)`` on the structure, a phase of pattern ``p`` is
+    ``x(t) = x_h(t) + Re(X_p e^{i omega t})`` with
+    ``X_p = (K_p - omega^2 M + i omega C)^-1 F`` (computed once per pattern,
+    :func:`jointdyn.simulate._phase.particular_amplitude`) and ``x_h`` the
+    unforced closed form from the state minus the particular one at the
+    phase's start ``t0`` (the forcing's clock is absolute). Switch functions
+    and extrema stay sums of exponentials, now with ``+- i omega`` among
+    the rates, and the sampling grid resolves ``omega`` as well; the Taylor
+    terms at a switch include the load's derivatives. A pattern whose
+    undamped system has a natural frequency at ``omega`` (no periodic
+    particular solution) is refused with a ``ValueError`` naming both
+    frequencies, when the run first meets it (the all-stuck system at the
+    start). The all-stuck certificate bounds the motion about the forced
+    all-stuck response (:class:`~jointdyn.simulate._phase.StuckEquilibrium`);
+    once it holds, the run goes on without switch search to `t_end` (no
+    extrema floor: the motion does not decay), ``result.diagnostics``
+    ``t_certified`` gives the time, and ``rest_position`` is None (a forced
+    structure does not come to rest). Energy: the work of the load
+    ``integral F^T v cos(omega t) dt`` in closed form per phase
+    (``EnergyAccount.work``), so that ``initial + work = remaining +
+    viscous + friction`` to round-off. The single-DOF closed-form kernel
+    does not take forcing: forced runs take the general path.
 
     **Cost counters.** The result carries ``result.diagnostics``, a dict with
     ``n_factorizations`` (decompositions computed), ``n_patterns`` (distinct
@@ -151,20 +177,22 @@ class Exact(Integrator):
         if not isinstance(self.kernel, str) or self.kernel not in KERNELS:
             raise ValueError(f"`kernel` must be one of {KERNELS}, got {self.kernel!r}")
 
-    def integrate(self, model, t_end: float, recording, progress=None) -> TimeResponse:
+    def integrate(self, model, t_end: float, recording, progress=None, force=None) -> TimeResponse:
         """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
-        self._check_work(model.structure, t_end, recording)
-        if self.kernel == "auto":
+        self._check_work(model.structure, t_end, recording, force)
+        if self.kernel == "auto" and force is None:
             response = _closed_form.run(self, model, t_end, recording)
             if response is not None:
                 return response
-        return _ExactRun(self, model, t_end, recording, progress).run()
+        return _ExactRun(self, model, t_end, recording, progress, force).run()
 
-    def _check_work(self, structure, t_end, recording) -> None:
+    def _check_work(self, structure, t_end, recording, force=None) -> None:
         """Refuse a run whose extrema are predicted to exceed `max_extrema` (nothing damps the motion)."""
         if np.any(structure.damping) or recording.n_signals == 0:
             return
         omega = _common.fastest_rate(structure)
+        if force is not None:
+            omega = max(omega, force.omega)
         predicted = recording.n_signals * (t_end * omega / math.pi + 1.0)
         if predicted > self.max_extrema:
             raise ValueError(
@@ -216,11 +244,14 @@ def _optimize():
 class _ExactRun(_common.Run):
     """One integration: state, cache and collected output."""
 
-    def __init__(self, method: Exact, model, t_end, recording: _common.Recording, progress=None):
+    def __init__(self, method: Exact, model, t_end, recording: _common.Recording, progress=None, force=None):
         super().__init__(method, model, t_end, recording)
         self.log.limit = method.max_extrema
         self.progress = _common.Progress(progress, self.t_end)
-        self.coordinates = _common.decouple(self.original, model.initial_displacement)
+        self.coordinates = _common.decouple(self.original, model.initial_displacement, force)
+        #: the physical load (None: free motion) and the load in internal coordinates
+        self.force = force
+        self.load = self.coordinates.load
         structure = self.structure = self.coordinates.structure  # internal coordinates
         self.joints = structure.joint_elements()
         self.n = structure.n_dof
@@ -243,6 +274,22 @@ class _ExactRun(_common.Run):
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
         self.amplitude_ref = self.x_ref
         self.equilibrium = _phase.StuckEquilibrium(structure, self.joints)
+        self.t_certified = None
+        # forced: the harmonic motion of the decoupled directions in the signals (the stretches do not see it),
+        # and the all-stuck particular solution (its size sets the displacement scale)
+        self.rigid_rows = np.zeros(self.n_rows)
+        if self.load is not None:
+            if self.coordinates.rigid is not None:
+                self.rigid_rows[self.nj:] = physical_rows[self.nj:] @ self.coordinates.rigid
+                self.row_offset = self.row_offset + self.rigid_rows
+            stuck = _phase.particular_amplitude(self.mass_factor, structure.damping, structure.stuck_stiffness(),
+                                                self.load.vector, self.load.omega, "the all-stuck structure")
+            scale = max(float(np.max(np.abs(model.initial_displacement), initial=0.0)),
+                        float(np.max(np.abs(stuck), initial=0.0)),
+                        float(np.max(np.abs(self.coordinates.rigid), initial=0.0)) if self.coordinates.rigid is not None
+                        else 0.0)
+            self.x_ref = self.amplitude_ref = scale or 1.0
+            self.equilibrium.forced(self.load.omega, stuck)
 
     # -- linear systems ----------------------------------------------------
     def _propagator(self, pattern):
@@ -251,20 +298,44 @@ class _ExactRun(_common.Run):
         if prop is None:
             stiffness, _ = _phase.pattern_matrices(self.structure, self.joints, pattern, np.zeros(self.nj))
             prop = _phase.make_propagator(self.mass_factor, self.structure.damping, stiffness, self.rows)
+            if self.load is not None:
+                stuck = [self._element_name(e) for e in np.flatnonzero(np.asarray(key))]
+                what = "the structure with every joint slipping" if not stuck else (
+                    "the all-stuck structure" if len(stuck) == self.nj else f"the structure with {stuck} stuck")
+                amplitude = _phase.particular_amplitude(self.mass_factor, self.structure.damping, stiffness,
+                                                        self.load.vector, self.load.omega, what)
+                harmonic = _phase.HarmonicPart(self.load.omega, self.load.vector, amplitude,
+                                               self.rows @ amplitude - self.rigid_rows)
+                prop.add_harmonic(harmonic, self.structure.damping)
             self.cache[key] = prop
             self.n_factorizations += 1
         return prop
 
+    def _rigid_terms(self, t, rows):
+        """Scaled Taylor terms (k = 0..3) of the decoupled directions' velocity in signal `rows` at `t`."""
+        omega = self.load.omega
+        c, s = math.cos(omega * t), math.sin(omega * t)
+        derivatives = np.array([omega * s, omega**2 * c, -omega**3 * s, -omega**4 * c])
+        factors = np.array([self.tau_ref**k / math.factorial(k) for k in range(_TAYLOR_ORDERS)])
+        return self.rigid_rows[rows][:, None] * (derivatives * factors)[None, :]
+
     # -- local analysis at a switch ---------------------------------------
-    def _velocity_derivatives(self, x, v, pattern, sliders):
-        """``v, a, a', a''`` under `pattern`, shape (4, n), and the pattern force."""
+    def _velocity_derivatives(self, x, v, pattern, sliders, t=0.0):
+        """``v, a, a', a''`` under `pattern` at time `t`, shape (4, n), and the pattern force."""
         stiffness, force = _phase.pattern_matrices(self.structure, self.joints, pattern, sliders)
         damping = self.structure.damping
         out = np.empty((_TAYLOR_ORDERS, self.n))
         out[0] = v
-        out[1] = self.inverse_mass @ (force - stiffness @ x - damping @ v)
-        out[2] = self.inverse_mass @ (-stiffness @ v - damping @ out[1])
-        out[3] = self.inverse_mass @ (-stiffness @ out[1] - damping @ out[2])
+        if self.load is None:
+            out[1] = self.inverse_mass @ (force - stiffness @ x - damping @ v)
+            out[2] = self.inverse_mass @ (-stiffness @ v - damping @ out[1])
+            out[3] = self.inverse_mass @ (-stiffness @ out[1] - damping @ out[2])
+            return out, force
+        omega, load = self.load.omega, self.load.vector
+        c, s = math.cos(omega * t), math.sin(omega * t)
+        out[1] = self.inverse_mass @ (force + c * load - stiffness @ x - damping @ v)
+        out[2] = self.inverse_mass @ (-stiffness @ v - damping @ out[1] - omega * s * load)
+        out[3] = self.inverse_mass @ (-stiffness @ out[1] - damping @ out[2] - omega**2 * c * load)
         return out, force
 
     def _scales(self, t, x, v, condition):
@@ -299,7 +370,7 @@ class _ExactRun(_common.Run):
         noise, ratio = self._scales(t, x, v, condition)
         # at the slip limit?  phi = muN - sigma f, with its Taylor terms
         b = joints.connections
-        derivatives, _ = self._velocity_derivatives(x, v, np.zeros(nj, dtype=int), sliders)
+        derivatives, _ = self._velocity_derivatives(x, v, np.zeros(nj, dtype=int), sliders, t)
         rate_terms = self._taylor_terms(derivatives, b)  # b @ v^(k) tau^k / k!
         phi0 = joints.slip_force - sigma * force
         # phi^(m+1) tau^(m+1) / (m+1)! = -sigma k_j (b @ v^(m)) tau^(m+1) / (m+1)!
@@ -325,7 +396,7 @@ class _ExactRun(_common.Run):
         over = (phi0 < -threshold)[at_limit]
         seen = set()
         for _ in range(nj + 3):
-            derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders)
+            derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders, t)
             terms = sigma[at_limit, None] * self._taylor_terms(derivatives, b[at_limit])
             signs = _taylor_sign(terms, tolerance, ratio)
             signs = np.where((signs == 0) & over, 1, signs)
@@ -352,9 +423,11 @@ class _ExactRun(_common.Run):
 
     def _signal_signs(self, t, x, v, pattern, sliders, condition):
         """Signs of the extremum signals (DOF and modal velocities) just after `t`."""
-        derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders)
+        derivatives, _ = self._velocity_derivatives(x, v, pattern, sliders, t)
         rows = self.rows[self.nj :]
         terms = self._taylor_terms(derivatives, rows)
+        if self.load is not None:
+            terms = terms + self._rigid_terms(t, slice(self.nj, None))
         noise, ratio = self._scales(t, x, v, condition)
         return _taylor_sign(terms, noise * self.row_norm[self.nj :], ratio)
 
@@ -370,6 +443,7 @@ class _ExactRun(_common.Run):
         events = []
         viscous = 0.0
         friction = 0.0
+        work = 0.0
         t = 0.0
         condition = 1.0
         pattern = self._choose_pattern(t, x, v, sliders, condition)
@@ -390,13 +464,17 @@ class _ExactRun(_common.Run):
             if prop.kind == "expm":
                 self.n_fallback_phases += 1
             _, force = _phase.pattern_matrices(structure, joints, pattern, sliders)
-            phase = prop.start(x, v, force)
+            phase = prop.start(x, v, force, t)
             certified = None
             if not np.any(pattern):
-                certified = self.equilibrium.certify(x, v, sliders)
+                certified = self.equilibrium.certify(x, v, sliders, t)
+                if certified is not None and self.t_certified is None:
+                    self.t_certified = t
             tau, certified, carry = _PhaseScan(self, prop, phase, t, pattern, sliders, x, v).run(carry, certified)
             x1, v1 = prop.state(phase, tau)
             viscous += prop.viscous(phase, tau)
+            if self.load is not None:
+                work += prop.work(phase, tau)
             slipping = np.flatnonzero(pattern)
             if slipping.size:
                 b = joints.connections[slipping]
@@ -427,15 +505,25 @@ class _ExactRun(_common.Run):
             flipped = np.flatnonzero((signs != 0) & (carry != 0) & (signs != carry))
             if flipped.size:
                 values = self.rows[self.nj + flipped] @ x + self.row_offset[self.nj + flipped]
+                if self.load is not None:
+                    values = values - self.rigid_rows[self.nj + flipped] * math.cos(self.load.omega * t)
                 for i, value in zip(flipped, values):
                     self.log.add(i, t, value)
             carry = np.where(signs != 0, signs, carry)
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
-        energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
+        if self.load is not None:
+            kinetic, rigid_work = self.coordinates.rigid_energy(self.original.mass, self.force.vector, t)
+            remaining += kinetic
+            work += rigid_work
+            rest_position = None  # a forced structure does not come to rest
+        energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction,
+                               work=None if self.load is None else work)
         if rest_position is not None:
             rest_position = self.coordinates.physical(rest_position)
         diagnostics = {"n_factorizations": self.n_factorizations, "n_patterns": len(self.cache),
                        "n_fallback_phases": self.n_fallback_phases}
+        if self.load is not None:
+            diagnostics["t_certified"] = self.t_certified
         return self.response(events, rest_position, sliders, energy, n_phases, time.perf_counter() - start_clock,
                              diagnostics)
 
@@ -447,7 +535,11 @@ class _ExactRun(_common.Run):
             return
         local = np.clip(self.history.times[lo:hi] - t0, 0.0, tau)
         x, v = prop.states(phase, local)
-        self.history.fill(lo, hi, self.coordinates.physical(x), self.coordinates.basis @ v)
+        x, v = self.coordinates.physical(x), self.coordinates.basis @ v
+        if self.coordinates.rigid is not None:
+            x_r, v_r = self.coordinates.rigid_motion(t0 + local)
+            x, v = x + x_r, v + v_r
+        self.history.fill(lo, hi, x, v)
 
     # -- sampling and root finding -----------------------------------------
     def _grid(self, prop, tau_max):
@@ -626,11 +718,13 @@ class _PhaseScan:
                 break
             if check_certificate:
                 xb, vb = prop.state(phase, tau_b)
-                certified = owner.equilibrium.certify(xb, vb, sliders)
+                certified = owner.equilibrium.certify(xb, vb, sliders, t0 + tau_b)
                 if certified is not None:
                     switches_on = False
                     check_certificate = False
-            if not switches_on and extrema_on and certified is not None:
+                    if owner.t_certified is None:
+                        owner.t_certified = t0 + tau_b
+            if not switches_on and extrema_on and certified is not None and owner.load is None:
                 if prop.decay_bound(phase, tau_b) < owner.method.extrema_floor * owner.amplitude_ref:
                     extrema_on = False
                     break
