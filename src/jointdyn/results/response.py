@@ -184,6 +184,67 @@ class TimeResponse:
     def n_events(self) -> int:
         return len(self.events)
 
+    def steady_state(self, periods: int = 1) -> dict:
+        """First-harmonic and peak amplitudes of a forced run over its last `periods` load periods.
+
+        Parameters
+        ----------
+        periods : int
+            Whole periods ``2 pi / omega`` of the load (time), >= 1, ending at
+            the last output time; the history must cover them with at least
+            32 samples per period.
+
+        Returns
+        -------
+        dict
+            ``{"A1": {dof: first-harmonic amplitude}, "max": {dof: max |x|}}``
+            (length; ``max`` over the samples and the located extrema in
+            the window), the keys of a forced-response point
+            (:meth:`~jointdyn.results.ForcedResponse.to_dict`).
+
+        Raises
+        ------
+        ValueError
+            For a free run (no `force`), no history, or a history that does
+            not cover the window finely enough.
+
+        Notes
+        -----
+        ``A1 = |(2 / T_w) integral x(t) e^{-i omega t} dt|`` over the window
+        ``T_w = periods 2 pi / omega``, by the trapezoidal rule on the output
+        times in it (exact for a steady periodic motion up to the rule's
+        error); the mean is left out. A transient not yet decayed shows as a
+        difference between windows.
+        """
+        if self.force is None:
+            raise ValueError("`steady_state` needs a forced run (simulate(..., force=HarmonicForce(..., omega=W)))")
+        if not isinstance(periods, int) or isinstance(periods, bool) or periods < 1:
+            raise ValueError(f"`periods` must be an integer >= 1, got {periods!r}")
+        if self.time is None or self.displacement is None:
+            raise ValueError("`steady_state` needs a time history: pass `output_times` covering the last periods")
+        omega = self.force.omega
+        times = np.asarray(self.time, dtype=float)
+        start = times[-1] - periods * 2.0 * np.pi / omega
+        inside = times >= start - 1e-9 * max(abs(start), 1.0)
+        if times[0] > start + 1e-9 * max(abs(start), 1.0) or np.count_nonzero(inside) < 32 * periods + 1:
+            raise ValueError(f"`output_times` must cover the last {periods} load period(s), from t = {start:.6g}, "
+                             f"with at least {32 * periods + 1} samples; got {np.count_nonzero(inside)} from "
+                             f"t = {times[0]:.6g}")
+        t = times[inside]
+        x = self.displacement[:, inside]
+        span = t[-1] - t[0]
+        phase = np.exp(-1j * omega * t)
+        integrand = x * phase[None, :]
+        coefficient = 2.0 / span * np.sum(0.5 * (integrand[:, 1:] + integrand[:, :-1]) * np.diff(t)[None, :], axis=1)
+        peaks = np.max(np.abs(x), axis=1)
+        for i, extrema in enumerate(self.extrema):  # the located extrema in the window, where tracked
+            if extrema is not None and len(extrema):
+                window = extrema.values[extrema.times >= t[0]]
+                if window.size:
+                    peaks[i] = max(peaks[i], float(np.max(np.abs(window))))
+        return {"A1": {name: float(abs(c)) for name, c in zip(self.dof_names, coefficient)},
+                "max": {name: float(peak) for name, peak in zip(self.dof_names, peaks)}}
+
     def plot(self, ax=None, dof: int = 0):
         """Displacement of DOF `dof` against time, with its extrema. Returns the axes."""
         from jointdyn.plot import response
@@ -197,8 +258,9 @@ class TimeResponse:
         name -> ``[[t, x], ...]``, ``0 < t <= t_end``), ``rest_position``
         (DOF name -> x, or None), ``n_events``, ``energy``
         (:meth:`EnergyAccount.to_dict`), ``t_end``, ``n_steps``,
-        ``wall_time_s``, and ``modal_extrema`` (``"mode 1"`` ... -> pairs)
-        when modes were given.
+        ``wall_time_s``, ``force`` (DOF name -> amplitude) and ``omega``
+        (rad/time) of a forced run, and ``modal_extrema`` (``"mode 1"`` ...
+        -> pairs) when modes were given.
         """
         out = {
             "method": self.method,
@@ -212,6 +274,9 @@ class TimeResponse:
             "n_steps": int(self.n_steps),
             "wall_time_s": float(self.wall_time_s),
         }
+        if self.force is not None:
+            out["force"] = self.force.to_dict(self.dof_names)
+            out["omega"] = float(self.force.omega)
         if self.modal_extrema is not None:
             out["modal_extrema"] = {mode_label(i + 1): e.as_pairs() for i, e in enumerate(self.modal_extrema)}
         return out
@@ -225,7 +290,7 @@ class TimeResponse:
         elif tracked:
             line += f"; {len(tracked)} DOFs, {sum(len(e) for _, e in tracked)} extrema in all"
         energy = self.energy
-        return line + f"; energy residual {energy.residual:.2e} of {energy.initial:.4g}"
+        return line + f"; energy residual {energy.residual:.2e} of {energy.supplied:.4g}"
 
 
 def mode_label(number: int) -> str:

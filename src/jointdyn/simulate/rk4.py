@@ -87,6 +87,15 @@ class RK4(Integrator):
     approximate, with the method's error; friction is
     ``sum_j muN_j |slider increment|`` per step.
 
+    *Harmonic forcing* (``force`` of :func:`~jointdyn.simulate.simulate`):
+    the load ``F cos(omega t)`` is evaluated at each stage's time. In the
+    affine blocks the state carries ``(cos(omega t_k), sin(omega t_k))``,
+    rotated by ``omega h`` per step, so a block stays one affine map of
+    the augmented state (the stage loads are linear in it). The work of
+    the load is integrated by the stages like the viscous dissipation.
+    The default step also resolves the forcing period (1/200 of it);
+    ``rest_position`` is None.
+
     *Events*: a slip event at the end of the first step in which a slider
     moves, a stick event at the end of the first step in which it stays.
 
@@ -109,17 +118,25 @@ class RK4(Integrator):
         if not isinstance(self.batched, bool):
             raise TypeError(f"`batched` must be True or False, got {self.batched!r}")
 
-    def default_dt(self, structure) -> float:
-        """1/200 of the shortest stuck period of `structure` (time); without stiffness 1/200 of the fastest damping time."""
+    def default_dt(self, structure, force=None) -> float:
+        """1/200 of the shortest stuck period of `structure` (time); without stiffness 1/200 of the fastest damping time.
+
+        With a harmonic load `force` (:class:`~jointdyn.simulate._common.HarmonicLoad`),
+        at most 1/200 of its period.
+        """
         stuck = structure.stuck_stiffness()
         top = float(np.max(_lazy.linalg().eigvalsh(stuck, structure.mass)))
         if top > 0:
-            return 2.0 * math.pi / math.sqrt(top) / 200.0
-        rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
-        rate = float(np.max(rates))
-        return 1.0 / (200.0 * rate) if rate > 0 else math.inf
+            dt = 2.0 * math.pi / math.sqrt(top) / 200.0
+        else:
+            rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
+            rate = float(np.max(rates))
+            dt = 1.0 / (200.0 * rate) if rate > 0 else math.inf
+        if force is not None:
+            dt = min(dt, 2.0 * math.pi / force.omega / 200.0)
+        return dt
 
-    def steps(self, structure, t_end: float) -> tuple[int, float]:
+    def steps(self, structure, t_end: float, force=None) -> tuple[int, float]:
         """``(n, h)``: the number of steps and the step of a run to `t_end`, checked.
 
         Raises
@@ -128,7 +145,7 @@ class RK4(Integrator):
             If ``t_end / dt`` exceeds :attr:`max_steps`, or the step is beyond
             RK4's stability limit for the highest stuck frequency.
         """
-        dt = self.dt if self.dt is not None else self.default_dt(structure)
+        dt = self.dt if self.dt is not None else self.default_dt(structure, force)
         if not math.isfinite(dt):
             return 1000, t_end / 1000
         ratio = t_end / dt
@@ -150,11 +167,11 @@ class RK4(Integrator):
             )
         return n, h
 
-    def integrate(self, model, t_end: float, recording, progress=None) -> TimeResponse:
+    def integrate(self, model, t_end: float, recording, progress=None, force=None) -> TimeResponse:
         """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
         start_clock = time.perf_counter()
-        n_steps, h = self.steps(model.structure, float(t_end))
-        return _RK4Run(self, model, float(t_end), recording, n_steps, h, progress).run(start_clock)
+        n_steps, h = self.steps(model.structure, float(t_end), force)
+        return _RK4Run(self, model, float(t_end), recording, n_steps, h, progress, force).run(start_clock)
 
 
 class _Regime:
@@ -165,7 +182,7 @@ class _Regime:
     four stages of a step from ``z`` are ``G z + O r`` (rows stage by stage).
     """
 
-    def __init__(self, structure, joints, inverse_mass, stuck, h):
+    def __init__(self, structure, joints, inverse_mass, stuck, h, load=None):
         n = structure.n_dof
         b = joints.connections
         nj = b.shape[0]
@@ -194,11 +211,58 @@ class _Regime:
         self.stage_velocity = np.vstack([s[n:] for s, _ in stages])  # (4 n, 2n)
         self.stage_velocity_forcing = np.vstack([o[n:, n:] for _, o in stages])
         self.n, self.nj = n, nj
+        if load is not None:
+            self._harmonic(q_matrix, inverse_mass @ load.vector, load.omega, h, rows)
+
+    def _harmonic(self, q_matrix, acceleration, omega, h, rows):
+        """The affine step of the augmented state ``[z; cos(omega t_k); sin(omega t_k)]``.
+
+        The load at a stage time ``t_k + c h`` is ``g (cos(omega c h) C - sin(omega c h) S)``
+        (``g = M^-1 F``, ``(C, S)`` the phase at the step start), linear in the phase: the
+        stage states' load parts ``Z_i`` (2n x 2) follow the RK4 stages, and the step is
+        ``[[P, A], [0, R]]`` with ``A = h/6 (K_1 + 2 K_2 + 2 K_3 + K_4)`` and ``R`` the
+        rotation by ``omega h``.
+        """
+        n = self.n
+        size = 2 * n
+
+        def load_at(c):
+            out = np.zeros((size, 2))
+            out[n:, 0] = acceleration * math.cos(omega * c * h)
+            out[n:, 1] = -acceleration * math.sin(omega * c * h)
+            return out
+
+        k1 = load_at(0.0)
+        z2 = 0.5 * h * k1
+        k2 = q_matrix @ z2 + load_at(0.5)
+        z3 = 0.5 * h * k2
+        k3 = q_matrix @ z3 + load_at(0.5)
+        z4 = h * k3
+        k4 = q_matrix @ z4 + load_at(1.0)
+        forced = h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        rotation = np.array([[math.cos(omega * h), -math.sin(omega * h)], [math.sin(omega * h), math.cos(omega * h)]])
+        step = np.zeros((size + 2, size + 2))
+        step[:size, :size] = self.powers[0]
+        step[:size, size:] = forced
+        step[size:, size:] = rotation
+        self.forced_powers = [step]
+        stages = (np.zeros((size, 2)), z2, z3, z4)
+        self.stage_stretch_forced = np.vstack([rows @ z for z in stages])  # (4 nj, 2)
+        self.stage_velocity_forced = np.vstack([z[n:] for z in stages])  # (4 n, 2)
+        #: the load's phase factors at the stage times: cos(omega (t_k + c h)) = [C, S] @ stage_phase[i]
+        self.stage_phase = np.array([[math.cos(omega * c * h), -math.sin(omega * c * h)] for c in (0.0, 0.5, 0.5, 1.0)])
+        self.acceleration_load = acceleration
 
     def power(self, j):
         while len(self.powers) <= j:
             self.powers.append(self.powers[-1] @ self.powers[-1])
         return self.powers[j]
+
+    def forced_power(self, j):
+        """``[[P, A], [0, R]]^(2^j)``: `j` doublings of the augmented step."""
+        while len(self.forced_powers) <= j:
+            self.forced_powers.append(self.forced_powers[-1] @ self.forced_powers[-1])
+        return self.forced_powers[j]
 
 
 class _RK4Run(_common.Run):
@@ -207,8 +271,9 @@ class _RK4Run(_common.Run):
     FIRST_BLOCK = 32
     MAX_BLOCK = 4096
 
-    def __init__(self, method, model, t_end, recording, n_steps, h, progress):
+    def __init__(self, method, model, t_end, recording, n_steps, h, progress, force=None):
         super().__init__(method, model, t_end, recording)
+        self.load = force
         self.n_steps, self.h = n_steps, h
         self.progress = _common.Progress(progress, n_steps)
         structure = model.structure
@@ -223,38 +288,49 @@ class _RK4Run(_common.Run):
         self.linear = np.hstack([inverse_mass @ stiffness, inverse_mass @ damping])  # a = -linear @ [x; v] - ...
         self.joint_load = inverse_mass @ joints.connections.T
         self.damped = bool(np.any(damping))
+        if force is not None:
+            self.load_acceleration = inverse_mass @ force.vector  # M^-1 F
         self.signal_rows = recording.signal_rows(mass)
         self.regimes = {}
         self.brackets = []
         self.outputs = []
 
-    def _acceleration(self, x, v, sliders):
+    def _acceleration(self, x, v, sliders, t=0.0):
         j = self.joints
         force = np.clip(j.stiffness * (j.connections @ x - sliders), -j.slip_force, j.slip_force)
-        return -(self.linear @ np.concatenate([x, v])) - self.joint_load @ force
+        if self.load is None:
+            return -(self.linear @ np.concatenate([x, v])) - self.joint_load @ force
+        return (-(self.linear @ np.concatenate([x, v])) - self.joint_load @ force
+                + self.load_acceleration * math.cos(self.load.omega * t))
 
     def _single_step(self, x, v, a, sliders, moving, t1, events):
-        """One step as written in :class:`RK4` (stages with the return mapping)."""
+        """One step as written in :class:`RK4` (stages with the return mapping); ends at `t1`."""
         h = self.h
         half = 0.5 * h
         sixth = h / 6.0
+        t0 = t1 - h
         acceleration = self._acceleration
         v2 = v + half * a
         x2 = x + half * v
-        a2 = acceleration(x2, v2, sliders)
+        a2 = acceleration(x2, v2, sliders, t0 + half)
         v3 = v + half * a2
         x3 = x + half * v2
-        a3 = acceleration(x3, v3, sliders)
+        a3 = acceleration(x3, v3, sliders, t0 + half)
         v4 = v + h * a3
         x4 = x + h * v3
-        a4 = acceleration(x4, v4, sliders)
+        a4 = acceleration(x4, v4, sliders, t1)
         x_new = x + sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
         v_new = v + sixth * (a + 2.0 * a2 + 2.0 * a3 + a4)
-        viscous = friction = 0.0
+        viscous = friction = work = 0.0
         if self.damped:
             damping = self.damping
             power = v @ damping @ v + 2.0 * (v2 @ damping @ v2 + v3 @ damping @ v3) + v4 @ damping @ v4
             viscous = sixth * power
+        if self.load is not None:
+            load, omega = self.load.vector, self.load.omega
+            mid = math.cos(omega * (t0 + half))
+            work = sixth * (load @ v * math.cos(omega * t0) + 2.0 * mid * (load @ v2 + load @ v3)
+                            + load @ v4 * math.cos(omega * t1))
         if self.nj:
             joints = self.joints
             kd, slip_force = joints.stiffness, joints.slip_force
@@ -272,21 +348,22 @@ class _RK4Run(_common.Run):
                     events.append(JointEvent(t1, int(j), "stick", 0))
             moving = now_moving
             sliders = new_sliders
-        a_new = acceleration(x_new, v_new, sliders)
-        return x_new, v_new, a_new, sliders, moving, viscous, friction
+        a_new = acceleration(x_new, v_new, sliders, t1)
+        return x_new, v_new, a_new, sliders, moving, viscous, friction, work
 
     def _regime(self, stuck):
         key = stuck.tobytes()
         regime = self.regimes.get(key)
         if regime is None:
-            regime = self.regimes[key] = _Regime(self.structure, self.joints, self.inverse_mass, stuck, self.h)
+            regime = self.regimes[key] = _Regime(self.structure, self.joints, self.inverse_mass, stuck, self.h,
+                                                 self.load)
         return regime
 
-    def _block(self, z0, sliders, pattern, count):
-        """Up to `count` affine steps of `pattern` (0 stuck, +-1 slipping) from `z0`.
+    def _block(self, z0, sliders, pattern, count, k0=0):
+        """Up to `count` affine steps of `pattern` (0 stuck, +-1 slipping) from `z0` at step `k0`.
 
-        Returns ``(Z, A, sliders, viscous, friction)`` for the steps that keep
-        the pattern (``Z`` shape (2n, m + 1) with the start, ``A`` the
+        Returns ``(Z, A, sliders, viscous, friction, work)`` for the steps that
+        keep the pattern (``Z`` shape (2n, m + 1) with the start, ``A`` the
         accelerations there), or None if the first does not.
         """
         n, nj, joints = self.n, self.nj, self.joints
@@ -295,21 +372,30 @@ class _RK4Run(_common.Run):
         regime = self._regime(stuck)
         load = regime.load_sliders @ sliders + regime.load_slip @ pattern  # velocity part of r
         q = regime.forcing[:, n:] @ load
-        states = np.empty((2 * n, count + 1))
+        forced = self.load is not None
+        if forced:  # the augmented state [z; cos(omega t_k); sin(omega t_k)]
+            angle = self.load.omega * k0 * self.h
+            z0 = np.concatenate([z0, [math.cos(angle), math.sin(angle)]])
+            q = np.concatenate([q, [0.0, 0.0]])
+        states = np.empty((z0.size, count + 1))
         states[:, 0] = z0
         filled, level, shift = 1, 0, q
         while filled < count + 1:
             width = min(filled, count + 1 - filled)
-            power = regime.power(level)
+            power = regime.forced_power(level) if forced else regime.power(level)
             states[:, filled:filled + width] = power @ states[:, :width] + shift[:, None]
             shift = power @ shift + shift
             filled += width
             level += 1
+        if forced:
+            phases, states = states[2 * n:], states[:2 * n]
         stretch = joints.connections @ states[:n]  # (nj, count + 1) at the step ends
         # sliders at each step start: stuck ones held, slipping ones from the previous step end
         reach = np.where(stuck, 0.0, pattern * slip_force / kd)[:, None]
         held = np.where(stuck[:, None], sliders[:, None], np.column_stack([sliders, stretch[:, 1:count] - reach]))
         stages = (regime.stage_stretch @ states[:, :count] + (regime.stage_stretch_forcing @ load)[:, None])
+        if forced:
+            stages = stages + regime.stage_stretch_forced @ phases[:, :count]
         stages = np.concatenate([stages.reshape(4, nj, count), stretch[None, :, 1:]])  # 4 stages and the end
         trial = kd[:, None] * (stages - held)
         limit = slip_force[:, None]
@@ -326,19 +412,29 @@ class _RK4Run(_common.Run):
             return None
         states = states[:, :good + 1]
         accelerations = regime.q_matrix[n:] @ states + load[:, None]
-        viscous = 0.0
-        if self.damped:
+        viscous = work = 0.0
+        if forced:
+            phases = phases[:, :good + 1]
+            accelerations = accelerations + regime.acceleration_load[:, None] * phases[0][None, :]
+        if self.damped or forced:
             velocities = regime.stage_velocity @ states[:, :good] + (regime.stage_velocity_forcing @ load)[:, None]
+            if forced:
+                velocities = velocities + regime.stage_velocity_forced @ phases[:, :good]
             velocities = velocities.reshape(4, n, good)
             weights = np.array([1.0, 2.0, 2.0, 1.0])
+        if self.damped:
             power = np.einsum("sik,ij,sjk->s", velocities, self.damping, velocities)
             viscous = self.h / 6.0 * float(weights @ power)
+        if forced:
+            cosines = regime.stage_phase @ phases[:, :good]  # (4, good): cos(omega t) at the stages
+            power = np.einsum("i,sik,sk->s", self.load.vector, velocities, cosines)
+            work = self.h / 6.0 * float(weights @ power)
         new_sliders = np.where(stuck, sliders, stretch[:, good] - reach[:, 0])
         friction = 0.0
         if not np.all(stuck):
             path = np.column_stack([sliders, stretch[:, 1:good + 1] - reach])
             friction = float(np.where(stuck, 0.0, slip_force) @ np.sum(np.abs(np.diff(path, axis=1)), axis=1))
-        return states, accelerations, new_sliders, viscous, friction
+        return states, accelerations, new_sliders, viscous, friction, work
 
     def run(self, start_clock: float) -> TimeResponse:
         structure, joints, n = self.structure, self.joints, self.n
@@ -347,7 +443,7 @@ class _RK4Run(_common.Run):
         v = np.zeros(n)
         sliders = joints.release(x)
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
-        a = self._acceleration(x, v, sliders)
+        a = self._acceleration(x, v, sliders, 0.0)
         signal_rows = self.signal_rows
         stuck_squares = _lazy.linalg().eigvalsh(structure.stuck_stiffness(), structure.mass)
         omega = math.sqrt(max(float(np.max(stuck_squares)), 0.0)) or 1.0
@@ -364,7 +460,7 @@ class _RK4Run(_common.Run):
         moving = np.zeros(joints.n_elements, dtype=bool)
         force_sign = np.zeros(joints.n_elements, dtype=int)
         events = []
-        viscous = friction = 0.0
+        viscous = friction = work = 0.0
         k = 0
         single = not self.method.batched
         lengths = {}  # pattern -> how long it lasted last time (steps), the first block size when it comes back
@@ -378,9 +474,9 @@ class _RK4Run(_common.Run):
                 if run_length == 0:
                     size = lengths.get(key, self.FIRST_BLOCK)
                 size = min(size, n_steps - k - 1)
-                result = self._block(np.concatenate([x, v]), sliders, pattern, size)
+                result = self._block(np.concatenate([x, v]), sliders, pattern, size, k)
             if result is not None:
-                states, accelerations, sliders, dv, df = result
+                states, accelerations, sliders, dv, df, dw = result
                 done = states.shape[1] - 1
                 run_length += done
                 if done == size:  # the pattern goes on: a longer block next
@@ -392,7 +488,7 @@ class _RK4Run(_common.Run):
                 xs, vs = states[:n], states[n:]
             else:
                 t1 = (k + 1) * h
-                x1, v1, a1, sliders, moving, dv, df = self._single_step(x, v, a, sliders, moving, t1, events)
+                x1, v1, a1, sliders, moving, dv, df, dw = self._single_step(x, v, a, sliders, moving, t1, events)
                 if self.nj:
                     force = joints.stiffness * (joints.connections @ x1 - sliders)
                     force_sign = np.where(force >= 0.0, 1, -1)
@@ -402,6 +498,7 @@ class _RK4Run(_common.Run):
                 run_length = 0
             viscous += dv
             friction += df
+            work += dw
             steps = xs.shape[1] - 1
             self._record(k, xs, vs, accelerations, last=k + steps == n_steps)
             k += steps
@@ -410,9 +507,10 @@ class _RK4Run(_common.Run):
         _locate_extrema(self.brackets, h, self.log)
         _fill_history(self.history, self.outputs, n, h)
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, sliders))
-        energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction)
+        energy = EnergyAccount(initial=initial_energy, remaining=remaining, viscous=viscous, friction=friction,
+                               work=None if self.load is None else work)
         rest_position = None
-        if not np.any(moving):
+        if not np.any(moving) and self.load is None:
             rest_position = _phase.StuckEquilibrium(structure, joints).certify(x, v, sliders)
         return self.response(events, rest_position, sliders, energy, n_steps, time.perf_counter() - start_clock)
 

@@ -198,7 +198,28 @@ class StuckModal(Integrator):
 
     **Decoupled motion.** Directions that no stiffness, damper or joint acts
     on (undamped rigid-body modes of a free structure) keep their initial
-    value and are removed first, as in the exact method.
+    value and are removed first, as in the exact method (under a load they
+    move as ``a (1 - cos(omega t))``).
+
+    **Harmonic forcing** (``force`` of :func:`~jointdyn.simulate.simulate`).
+    The stuck system is linear with one coefficient matrix, so under
+    ``F cos(omega t)`` the motion is ``x = Re(X e^{i omega t}) + x~`` with
+    ``X = (K_s - omega^2 M + i omega C)^-1 F`` (once, refused if ``omega``
+    is an undamped stuck frequency) and ``x~`` the unforced stuck-modal
+    motion with the sliders as inputs, started from the state minus the
+    particular one: every closed form above (steps, stuck blocks
+    ``q* + exp(lambda t) (q0 - q*)``, switches, extrema, history) holds for
+    ``x~``, and the joint law, the switch functions and the signals see
+    ``x``. Energy: the power balance above gains the load's work
+    ``W = integral F^T v cos(omega t) dt``, in closed form per step
+    (``integral e^{+-i omega s} q~(s) ds`` from the mode's equation by
+    parts, ``(e^{c tau} q~(tau) - q~(0) - integral e^{c s} u(s) ds) / (lambda + c)``,
+    or 16-point Gauss-Legendre where ``|lambda + c| tau < 0.5``, both
+    accurate to round-off for steps below the forcing period); the residual
+    is still the held joint law's error. The default step is also at most
+    the forcing period over :data:`DEFAULT_STEPS_PER_PERIOD`; a reduced
+    basis also spans the static response ``K_s^-1 F``; ``rest_position``
+    is None.
 
     ``result.diagnostics``: ``dt`` (time), ``n_modes`` (complex modes kept),
     ``n_located`` (switches located), ``condition`` (eigenvector matrix).
@@ -234,28 +255,36 @@ class StuckModal(Integrator):
         if not isinstance(self.batched, bool):
             raise TypeError(f"`batched` must be True or False, got {self.batched!r}")
 
-    def default_dt(self, structure) -> float:
-        """The lowest stuck period of `structure` over :data:`DEFAULT_STEPS_PER_PERIOD` (time)."""
+    def default_dt(self, structure, force=None) -> float:
+        """The lowest stuck period of `structure` over :data:`DEFAULT_STEPS_PER_PERIOD` (time).
+
+        With a harmonic load `force` (:class:`~jointdyn.simulate._common.HarmonicLoad`),
+        at most its period over :data:`DEFAULT_STEPS_PER_PERIOD`.
+        """
         stuck = structure.stuck_stiffness()
         squares = _lazy.linalg().eigvalsh(stuck, structure.mass)
         positive = squares[squares > 1e-12 * max(float(np.max(squares)), 0.0)]
         if positive.size:
-            return 2.0 * math.pi / math.sqrt(float(positive[0])) / DEFAULT_STEPS_PER_PERIOD
-        rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
-        rate = float(np.max(rates))
-        return 1.0 / (DEFAULT_STEPS_PER_PERIOD * rate) if rate > 0 else math.inf
+            dt = 2.0 * math.pi / math.sqrt(float(positive[0])) / DEFAULT_STEPS_PER_PERIOD
+        else:
+            rates = np.abs(_lazy.linalg().eigvals(structure.damping, structure.mass))
+            rate = float(np.max(rates))
+            dt = 1.0 / (DEFAULT_STEPS_PER_PERIOD * rate) if rate > 0 else math.inf
+        if force is not None:
+            dt = min(dt, 2.0 * math.pi / force.omega / DEFAULT_STEPS_PER_PERIOD)
+        return dt
 
-    def integrate(self, model, t_end: float, recording, progress=None) -> TimeResponse:
+    def integrate(self, model, t_end: float, recording, progress=None, force=None) -> TimeResponse:
         """Integrate `model` from release to `t_end` (see :class:`~jointdyn.simulate.base.Integrator`)."""
         start_clock = time.perf_counter()  # the decomposition counts in the wall time
-        dt = self.dt if self.dt is not None else self.default_dt(model.structure)
+        dt = self.dt if self.dt is not None else self.default_dt(model.structure, force)
         if math.isfinite(dt) and t_end / dt > self.max_steps:
             raise ValueError(
                 f"stuck-modal: t_end / dt = {t_end:.6g} / {dt:.6g} = {t_end / dt:.3g} steps, more than max_steps = "
                 f"{self.max_steps}; raise `max_steps` on the method (CLI --max-steps), use a larger `dt` or a "
                 f"shorter `t_end`"
             )
-        run = _StuckModalRun(self, model, t_end, recording)
+        run = _StuckModalRun(self, model, t_end, recording, force)
         run.progress = _common.Progress(progress, max(1, int(math.ceil(t_end / dt))) if math.isfinite(dt) else 1000)
         return run.run(start_clock)
 
@@ -312,14 +341,15 @@ def phi_functions(z, order: int) -> np.ndarray:
 # --------------------------------------------------------------------------
 # coordinates
 # --------------------------------------------------------------------------
-def _reduced_basis(structure: Structure, x0, n_modes: int):
-    """Lowest `n_modes` stuck modes, static joint responses and `x0`, mass-orthonormal (columns).
+def _reduced_basis(structure: Structure, x0, n_modes: int, load=None):
+    """Lowest `n_modes` stuck modes, static joint responses and `x0` (and ``K_s^-1 F``), mass-orthonormal (columns).
 
     The static responses ``K_s^-1 b_j`` make the basis reproduce the static
     response to any joint forces exactly (the Galerkin solution of a
     positive definite problem whose solution lies in the subspace), so the
     release state, the slider equilibria and the rest position are those of
-    the full model.
+    the full model; with a harmonic `load`, its static response
+    ``K_s^-1 F`` is kept as well.
     """
     n = structure.n_dof
     stiffness = structure.stuck_stiffness()
@@ -330,6 +360,8 @@ def _reduced_basis(structure: Structure, x0, n_modes: int):
     except np.linalg.LinAlgError:
         raise ValueError("`n_modes` needs a positive definite stuck stiffness (a supported structure)") from None
     static = _lazy.linalg().cho_solve(factor, structure.connections.reshape(-1, n).T)
+    if load is not None:
+        static = np.column_stack([static, _lazy.linalg().cho_solve(factor, load.vector)])
     columns = np.column_stack([shapes, static, np.asarray(x0, dtype=float)])
     norms = np.linalg.norm(columns, axis=0)
     columns = columns[:, norms > 0.0] / norms[norms > 0.0]
@@ -405,6 +437,14 @@ class _Coefficients:
     moment_free: np.ndarray
     moment_forced: np.ndarray
     blocks: dict | None = None
+
+
+def _gauss_legendre():
+    """16-point Gauss-Legendre nodes and weights on [-1, 1] (computed once)."""
+    cache = _gauss_legendre.__dict__
+    if "rule" not in cache:
+        cache["rule"] = np.polynomial.legendre.leggauss(16)
+    return cache["rule"]
 
 
 # --------------------------------------------------------------------------
@@ -510,16 +550,23 @@ class _Segment:
 class _StuckModalRun(_common.Run):
     """One integration: coordinates, modal system, stepping and collected output."""
 
-    def __init__(self, method: StuckModal, model, t_end, recording: _common.Recording):
+    def __init__(self, method: StuckModal, model, t_end, recording: _common.Recording, force=None):
         super().__init__(method, model, t_end, recording)
         self.progress = _common.Progress(None, 1)
-        coordinates = _common.decouple(self.original, model.initial_displacement)
+        coordinates = _common.decouple(self.original, model.initial_displacement, force)
+        self.coordinates = coordinates
+        #: the physical load (None: free motion) and the load in the run's coordinates
+        self.force = force
+        load = coordinates.load
         basis, offset, structure, eta0 = coordinates.basis, coordinates.offset, coordinates.structure, coordinates.x0
         if method.n_modes is not None and method.n_modes + structure.n_joints + 1 < structure.n_dof:
-            inner = _common.project(structure, _reduced_basis(structure, eta0, method.n_modes), eta0)
+            inner = _common.project(structure, _reduced_basis(structure, eta0, method.n_modes, load), eta0)
             offset = offset + basis @ inner.offset
             basis = basis @ inner.basis
             structure, eta0 = inner.structure, inner.x0
+            if load is not None:
+                load = load.projected(inner.basis)
+        self.load = load
         self.basis, self.offset, self.structure, self.x0 = basis, offset, structure, eta0
         self.joints = structure.joint_elements()
         self.nj = self.joints.n_elements
@@ -539,9 +586,93 @@ class _StuckModalRun(_common.Run):
         self.stiffness_stuck = structure.stuck_stiffness()
         self.omega_ref = modal.omega_max or (modal.max_rate or 1.0)
         self.x_ref = float(np.max(np.abs(model.initial_displacement), initial=0.0)) or 1.0
+        if load is not None:
+            self._add_harmonic(physical_rows, basis, model)
         self.signal_noise = 1e3 * EPS * self.omega_ref * self.x_ref * np.sum(np.abs(physical_rows), axis=1)
         #: round-off level of the stretch rates (length/time)
         self.rate_tolerance = 1e3 * EPS * self.omega_ref * self.x_ref * np.sum(np.abs(self.joints.connections), axis=1)
+
+    def _add_harmonic(self, physical_rows, basis, model) -> None:
+        """The particular solution ``Re(X e^{i omega t})`` of the stuck system and its parts in every row."""
+        structure, load = self.structure, self.load
+        mass_factor = np.linalg.cholesky(structure.mass)
+        amplitude = _phase.particular_amplitude(mass_factor, structure.damping, self.stiffness_stuck, load.vector,
+                                                load.omega, "the all-stuck structure")
+        self.harmonic_x = amplitude  # X, internal coordinates
+        rigid = self.coordinates.rigid
+        rigid_rows = physical_rows @ rigid if rigid is not None else np.zeros(physical_rows.shape[0])
+        self.signal_offset = self.signal_offset + rigid_rows  # x_r = a - a cos(omega t)
+        self.stretch_harmonic = self.joints.connections @ amplitude
+        self.signal_harmonic = (physical_rows @ basis) @ amplitude - rigid_rows
+        self.all_harmonic = np.concatenate([self.stretch_harmonic, self.signal_harmonic])
+        #: F^T v~ = Re(load_modal @ q~) for the load's work
+        self.load_modal = (load.vector @ self.system.to_internal) * self.system.lam
+        a = 1j * load.omega * amplitude
+        self._fa = complex(load.vector @ a)  # F^T a, a = i omega X
+        scale = max(float(np.max(np.abs(amplitude), initial=0.0)),
+                    float(np.max(np.abs(rigid), initial=0.0)) if rigid is not None else 0.0)
+        self.x_ref = max(float(np.max(np.abs(model.initial_displacement), initial=0.0)), scale) or 1.0
+
+    def _harmonic(self, amplitudes, t, order: int):
+        """``Re(amplitudes (i omega)^order e^{i omega t})``; `amplitudes` (k,) with `t` scalar or (k,)."""
+        omega = self.load.omega
+        return np.real(amplitudes * ((1j * omega) ** order * np.exp(1j * omega * np.asarray(t, dtype=float))))
+
+    def _harmonic_columns(self, amplitudes, times, orders):
+        """``[Re(amplitudes (i omega)^d e^{i omega t_j})]`` for each order d: arrays (k, len(times))."""
+        omega = self.load.omega
+        rotation = amplitudes[:, None] * np.exp(1j * omega * np.asarray(times, dtype=float))[None, :]
+        return [np.real((1j * omega) ** d * rotation) for d in orders]
+
+    def _harmonic_state(self, t):
+        """The particular solution's internal ``(x, v)`` at times `t` (scalar or (k,)): (n,) or (n, k)."""
+        omega = self.load.omega
+        rotation = np.multiply.outer(self.harmonic_x, np.exp(1j * omega * np.asarray(t, dtype=float)))
+        return np.real(rotation), np.real(1j * omega * rotation)
+
+    def _particular_work(self, t0, tau) -> float:
+        """``integral_t0^(t0+tau) F^T v_p cos(omega t) dt`` (energy), ``v_p = Re(a e^{i omega t})``.
+
+        ``0.5 Re(F^T a) tau + 0.5 Re(e^{2 i omega t0} F^T a phi(2 i omega, tau))``.
+        """
+        omega = self.load.omega
+        twice = 2j * omega
+        phi2 = np.expm1(twice * tau) / twice
+        return 0.5 * self._fa.real * tau + 0.5 * float(np.real(np.exp(twice * t0) * self._fa * phi2))
+
+    def _load_work(self, seg: "_Segment") -> float:
+        """``integral F^T v cos(omega t) dt`` over the segment (energy), closed form (see :class:`StuckModal`).
+
+        For each mode and ``c = +- i omega``,
+        ``I(c) = integral_0^tau e^{c s} q~(s) ds = (e^{c tau} q~(tau) - q~(0) - U(c)) / (lambda + c)``
+        with ``U(c) = sum_k g_k e^{c tau} tau^(k+1) phi_(k+1)(-c tau)`` (the input's
+        moment); modes with ``|lambda + c| tau < 0.5`` by Gauss-Legendre on the
+        closed form instead. Then ``W~ = 0.5 Re(sum_i r_i (e^{i omega t0} I_i(i omega)
+        + e^{-i omega t0} I_i(-i omega)))``, ``r = lambda o (F^T to_internal)``.
+        """
+        omega = self.load.omega
+        lam = self.system.lam
+        tau = seg.tau
+        p = seg.g.shape[0] - 1
+        total = 0.0
+        nodes = weights = values = None
+        both = phi_functions(np.array([-1j * omega * tau, 1j * omega * tau]), p + 1)
+        for which, c in enumerate((1j * omega, -1j * omega)):
+            ph = both[:, which]
+            ect = np.exp(c * tau)
+            moment = sum(seg.g[k] * (ect * tau ** (k + 1) * ph[k + 1]) for k in range(p + 1))
+            mu = lam + c
+            close = np.abs(mu) * tau < 0.5
+            with np.errstate(divide="ignore", invalid="ignore"):
+                integral = (ect * seg.q1 - seg.q0 - moment) / mu
+            if np.any(close):
+                if nodes is None:
+                    nodes, weights = _gauss_legendre()
+                    nodes, weights = 0.5 * tau * (nodes + 1.0), 0.5 * tau * weights
+                    values = self._modal(seg, nodes, 0)[0]  # (m, 16)
+                integral[close] = values[close] @ (weights * np.exp(c * nodes))
+            total += 0.5 * float(np.real(np.exp(c * seg.t0) * (self.load_modal @ integral)))
+        return total + self._particular_work(seg.t0, tau)
 
     # -- step functions -----------------------------------------------------
     def _coefficients(self, tau) -> _Coefficients:
@@ -572,7 +703,7 @@ class _StuckModalRun(_common.Run):
         }
 
     # -- solving one step -----------------------------------------------------
-    def _solve_pattern(self, q0, y0, rate0, status, coef: _Coefficients, full_blocks=None) -> _Segment:
+    def _solve_pattern(self, q0, y0, rate0, status, coef: _Coefficients, full_blocks=None, t0=0.0) -> _Segment:
         """Step with the pattern `status` fixed: hold coefficients and end state.
 
         Linear hold, unknown ``c1 = a1 tau``: ``(I - S_1 / tau) c1 = s_base - s muN/k - y0``.
@@ -600,6 +731,8 @@ class _StuckModalRun(_common.Run):
                 base = base + coef.gamma[1] * g[1]
             rows = self.stretch_rows[slip]
             s_base = np.real(rows @ base)
+            if self.load is not None:
+                s_base = s_base + self._harmonic(self.stretch_harmonic[slip], t0 + tau, 0)
             target = s_base - status[slip] * joints.slip_force[slip] / joints.stiffness[slip]
             if full_blocks is not None:
                 blocks = {k: (s_k[np.ix_(slip, slip)], d_k[np.ix_(slip, slip)]) for k, (s_k, d_k) in full_blocks.items()}
@@ -611,6 +744,8 @@ class _StuckModalRun(_common.Run):
                 a[1, slip] = c1 / tau
             else:
                 rate_base = np.real(rows @ (modal.lam * base))
+                if self.load is not None:
+                    rate_base = rate_base + self._harmonic(self.stretch_harmonic[slip], t0 + tau, 1)
                 (s2, d2), (s3, d3) = blocks[2], blocks[3]
                 matrix = np.block([
                     [eye - 2.0 * s2 / tau**2, eye - 6.0 * s3 / tau**3],
@@ -623,9 +758,11 @@ class _StuckModalRun(_common.Run):
             for k in range(known, p + 1):
                 g[k] = forcing @ a[k, slip]
                 base = base + coef.gamma[k] * g[k]
-        return _Segment(tau, q0, g, a, base)
+        segment = _Segment(tau, q0, g, a, base)
+        segment.t0 = t0
+        return segment
 
-    def _solve_return_mapping(self, q0, y0, active, coef: _Coefficients):
+    def _solve_return_mapping(self, q0, y0, active, coef: _Coefficients, t0=0.0):
         """Linear hold, return mapping at the step end, by active-set (semismooth) Newton.
 
         Unknown: the slider increments ``d`` (linear hold ``a_1 = d / tau``);
@@ -642,6 +779,8 @@ class _StuckModalRun(_common.Run):
         g0 = modal.input @ y0
         base = coef.exp * q0 + coef.gamma[0] * g0
         s_base = np.real(self.stretch_rows @ base)
+        if self.load is not None:
+            s_base = s_base + self._harmonic(self.stretch_harmonic, t0 + tau, 0)
         s1_full = coef.blocks[1][0]
         seen = set()
         for _ in range(2 * self.nj + 5):
@@ -669,7 +808,9 @@ class _StuckModalRun(_common.Run):
         idx = np.flatnonzero(active)
         if idx.size:
             g[1] = modal.input[:, idx] @ a[1, idx]
-        return _Segment(tau, q0, g, a, base + coef.gamma[1] * g[1]), active
+        segment = _Segment(tau, q0, g, a, base + coef.gamma[1] * g[1])
+        segment.t0 = t0
+        return segment, active
 
     # -- closed-form evaluation ----------------------------------------------
     def _modal(self, seg: _Segment, t, max_order: int):
@@ -699,22 +840,31 @@ class _StuckModalRun(_common.Run):
             out.append(lam * c)
         return out
 
-    def _observe(self, seg, rows, t, max_order):
-        """``signal^(d)(t_k)`` of row ``rows[k]`` for ``d = 0 .. max_order``, shape (max_order + 1, k)."""
+    def _observe(self, seg, rows, t, max_order, harmonic=None):
+        """``signal^(d)(t_k)`` of row ``rows[k]`` for ``d = 0 .. max_order``, shape (max_order + 1, k).
+
+        `harmonic` (k,): the rows' particular-solution amplitudes (forced runs).
+        """
         w = self._modal(seg, t, max_order)
-        return np.array([np.real(np.einsum("km,mk->k", rows, wd)) for wd in w])
+        out = np.array([np.real(np.einsum("km,mk->k", rows, wd)) for wd in w])
+        if harmonic is not None:
+            absolute = seg.t0 + np.atleast_1d(np.asarray(t, dtype=float))
+            out = out + np.array([self._harmonic(harmonic, absolute, d) for d in range(max_order + 1)])
+        return out
 
     def _end(self, seg: _Segment):
         """At the segment end: stretch, rate and acceleration of the joints; rate and acceleration of the signals."""
-        return self._values(seg.q1, seg.u1)
+        return self._values(seg.q1, seg.u1, seg.t0 + seg.tau)
 
     def _real_rows(self, columns):
         """``Re(all_rows @ columns)`` as one real product (half the work of the complex one)."""
         return self.all_rows_split @ np.concatenate([columns.real, columns.imag])
 
-    def _values(self, q, u):
+    def _values(self, q, u, t=0.0):
         lam = self.system.lam
         out = self._real_rows(np.column_stack([q, lam * q, lam * (lam * q + u)]))
+        if self.load is not None:
+            out = out + np.column_stack([self._harmonic(self.all_harmonic, t, d) for d in (0, 1, 2)])
         nj = self.nj
         return out[:nj, 0], out[:nj, 1], out[:nj, 2], out[nj:, 1], out[nj:, 2]
 
@@ -784,12 +934,14 @@ class _StuckModalRun(_common.Run):
         tol = np.where(order == 0, _FORCE_TOLERANCE * mun[joint], self.rate_tolerance[joint])
         slope_tol = np.where(order == 0, kd[joint] * self.rate_tolerance[joint], self.rate_tolerance[joint] * self.omega_ref)
         rows = self.stretch_rows[joint]
+        harmonic = self.stretch_harmonic[joint] if self.load is not None else None
         xtol = 4 * EPS * (seg.t0 + tau) + 1e-300
 
         def evaluate(t, index, derivative=0):
             """``F^(derivative)`` and ``F^(derivative+1)`` of candidates `index` at `t`."""
             o = order[index] + derivative
-            obs = self._observe(seg, rows[index], t, int(np.max(o, initial=0)) + 1)
+            obs = self._observe(seg, rows[index], t, int(np.max(o, initial=0)) + 1,
+                                None if harmonic is None else harmonic[index])
             k = np.arange(index.size)
             first = alpha[index] * obs[o, k] + (beta[index] if derivative == 0 else 0.0)
             return first, alpha[index] * obs[o + 1, k]
@@ -898,11 +1050,16 @@ class _StuckModalRun(_common.Run):
         y = structure.release_sliders(x) if nj else np.zeros(0)
         initial_energy = _phase.stored_energy(structure, joints, x, v, joints.forces(x, y))
         stuck_energy_0 = 0.5 * float(x @ self.stiffness_stuck @ x)
-        q = modal.state(x, v)
+        forced = self.load is not None
+        if forced:  # the unforced part x~ = x - x_p starts from the state minus the particular solution
+            x_p, v_p = self._harmonic_state(0.0)
+            q = modal.state(x - x_p, v - v_p)
+        else:
+            q = modal.state(x, v)
         regular = self._coefficients(h)
         if nj:
             regular.blocks = self._blocks(regular)
-        stretch, rate, accel, signal_v, signal_a = self._values(q, modal.input @ y)
+        stretch, rate, accel, signal_v, signal_a = self._values(q, modal.input @ y, 0.0)
         status = np.zeros(nj, dtype=int)
         if self.locate and nj:
             status = self._classify(joints.stiffness * (stretch - y), rate, accel, status)
@@ -910,7 +1067,7 @@ class _StuckModalRun(_common.Run):
         active = status.copy()  # return mapping: slip sign in the last step
         carry = np.sign(np.where(np.abs(signal_v) > self.signal_noise, signal_v, signal_a))
         history = self.history
-        friction = work = 0.0
+        friction = work = load_work = 0.0
         n_steps = n_located = stalls = 0
         t = 0.0
         k = 0
@@ -920,8 +1077,9 @@ class _StuckModalRun(_common.Run):
             if batch and k + 1 < n_grid and t == k * h and not np.any(status):
                 done, state = self._stuck_block(k, h, min(block, n_grid - 1 - k), q, y, carry, history)
                 if done:
-                    q, carry, work_block, (stretch, rate, accel, signal_v, signal_a) = state
+                    q, carry, work_block, load_block, (stretch, rate, accel, signal_v, signal_a) = state
                     work += work_block
+                    load_work += load_block
                     n_steps += done
                     k += done
                     t = k * h
@@ -935,8 +1093,7 @@ class _StuckModalRun(_common.Run):
             switch = None
             reached = True
             if self.locate:
-                seg = self._solve_pattern(q, y, rate, status, coef, regular.blocks if on_grid else None)
-                seg.t0 = t
+                seg = self._solve_pattern(q, y, rate, status, coef, regular.blocks if on_grid else None, t)
                 end = self._end(seg)
                 if nj:
                     switch = self._first_switch(seg, y, status, (stretch, rate, accel), end)
@@ -968,13 +1125,15 @@ class _StuckModalRun(_common.Run):
                     new_y[slip] = end[0][slip] - status[slip] * joints.slip_force[slip] / joints.stiffness[slip]
             else:
                 before = active
-                seg, active = self._solve_return_mapping(q, y, active, coef)
+                seg, active = self._solve_return_mapping(q, y, active, coef, t)
                 end = self._end(seg)
                 new_y = held_y = y + seg.a[1] * seg.tau
             seg.t0 = t
             stalls = 0
             n_steps += 1
             work += self._work(seg, coef, stretch, end[0], y, held_y)
+            if forced:
+                load_work += self._load_work(seg)
             if nj:
                 friction += float(joints.slip_force @ np.abs(new_y - y))
             carry = self._extrema(seg, carry, signal_v, signal_a, end[3], end[4])
@@ -989,7 +1148,7 @@ class _StuckModalRun(_common.Run):
             if np.array_equal(new_y, held_y):
                 stretch, rate, accel, signal_v, signal_a = end
             else:  # the sliders jumped: the accelerations follow
-                stretch, rate, accel, signal_v, signal_a = self._values(q, modal.input @ new_y)
+                stretch, rate, accel, signal_v, signal_a = self._values(q, modal.input @ new_y, t)
             y = new_y
             if self.locate and nj:
                 new = self._classify(joints.stiffness * (stretch - y), rate, accel, status)
@@ -1000,15 +1159,23 @@ class _StuckModalRun(_common.Run):
             elif nj:
                 events += self._events(t, before, active)
         x, v = self._internal(q)
+        if forced:
+            x_p, v_p = self._harmonic_state(self.t_end)
+            x, v = x + x_p, v + v_p
         remaining = _phase.stored_energy(structure, joints, x, v, joints.forces(x, y))
         stuck_energy_1 = 0.5 * float(x @ self.stiffness_stuck @ x) + 0.5 * float(v @ structure.mass @ v)
+        supplied = None
+        if forced:
+            kinetic, rigid_work = self.coordinates.rigid_energy(self.original.mass, self.force.vector, self.t_end)
+            remaining += kinetic
+            supplied = load_work + rigid_work
         energy = EnergyAccount(
-            initial=initial_energy, remaining=remaining, viscous=stuck_energy_0 - stuck_energy_1 + work,
-            friction=friction,
+            initial=initial_energy, remaining=remaining, viscous=stuck_energy_0 - stuck_energy_1 + work + load_work,
+            friction=friction, work=supplied,
         )
         still = not np.any(status) if self.locate else not np.any(active)
         rest_position = None
-        if still:
+        if still and not forced:
             certified = _phase.StuckEquilibrium(structure, joints).certify(x, v, y)
             if certified is not None:
                 rest_position = self.offset + self.basis @ certified
@@ -1037,6 +1204,9 @@ class _StuckModalRun(_common.Run):
         states[:, 0] = q0
         stacked = np.hstack([states, lam[:, None] * states, lam[:, None] * (lam[:, None] * states + u[:, None])])
         values, rates, accels = np.split(self._real_rows(stacked), 3, axis=1)
+        if self.load is not None:
+            extra = self._harmonic_columns(self.all_harmonic, k0 * h + offsets, (0, 1, 2))
+            values, rates, accels = values + extra[0], rates + extra[1], accels + extra[2]
         good = count
         if nj:
             kd, mun = joints.stiffness, joints.slip_force
@@ -1067,10 +1237,12 @@ class _StuckModalRun(_common.Run):
         states = states[:, :good + 1]
         signal_v, signal_a = rates[nj:, :good + 1], accels[nj:, :good + 1]
         carry = self._block_extrema(k0, h, states, fixed, signal_v, signal_a, carry)
-        work = 0.0
+        work = load_work = 0.0
         if nj:
             stretch = values[:nj, :good + 1]
             work = float(np.sum((joints.stiffness * y) @ (stretch[:, 1:] - stretch[:, :-1])))
+        if self.load is not None:
+            load_work = self._block_load_work(k0, h, states, fixed)
         if history is not None:
             t0 = k0 * h
             lo, hi = history.pending(t0, (k0 + good) * h, False)
@@ -1080,9 +1252,28 @@ class _StuckModalRun(_common.Run):
                 local = np.clip(times - step * h, 0.0, h)
                 q = fixed[:, None] + np.exp(lam[:, None] * local[None, :]) * (states[:, step] - fixed[:, None])
                 dof_rows = self.dof_rows
-                history.fill(lo, hi, np.real(dof_rows @ q) + self.offset[:, None], np.real(dof_rows @ (lam[:, None] * q)))
+                self._fill_history(history, lo, hi, history.times[lo:hi], np.real(dof_rows @ q),
+                                   np.real(dof_rows @ (lam[:, None] * q)))
         end = (values[:nj, good], rates[:nj, good], accels[:nj, good], rates[nj:, good], accels[nj:, good])
-        return good, (states[:, good].copy(), carry, work, end)
+        return good, (states[:, good].copy(), carry, work, load_work, end)
+
+    def _block_load_work(self, k0, h, states, fixed) -> float:
+        """The load's work over the steps of a stuck block (energy), closed form.
+
+        On a step from ``t_j``, ``q~(t_j + s) = q* + e^{lambda s} (q_j - q*)``, so
+        ``integral_0^h e^{c s} q~ ds = q* (e^{c h} - 1) / c + (q_j - q*) h phi_1((lambda + c) h)``.
+        """
+        omega = self.load.omega
+        lam = self.system.lam
+        steps = states.shape[1] - 1
+        starts = (k0 + np.arange(steps)) * h
+        total = 0.0
+        for c in (1j * omega, -1j * omega):
+            mu = lam + c
+            phi = np.where(mu == 0.0, h, np.expm1(mu * h) / np.where(mu == 0.0, 1.0, mu))
+            integral = (fixed * (np.expm1(c * h) / c))[:, None] + (states[:, :-1] - fixed[:, None]) * phi[:, None]
+            total += 0.5 * float(np.real(np.sum(np.exp(c * starts) * (self.load_modal @ integral))))
+        return total + self._particular_work(k0 * h, steps * h)
 
     def _block_extrema(self, k0, h, states, fixed, signal_v, signal_a, carry):
         """:meth:`_extrema` for the steps of a stuck block; returns the sign carry at its end."""
@@ -1105,6 +1296,7 @@ class _StuckModalRun(_common.Run):
         lam = self.system.lam
         rows = self.signal_rows
         diff = states - fixed[:, None]  # (m, steps + 1)
+        forced = self.load is not None
 
         def evaluate(signal, step, derivative):
             r, d = rows[signal], diff[:, step].T  # (B, m)
@@ -1116,7 +1308,13 @@ class _StuckModalRun(_common.Run):
                     first = np.real(np.sum(r[i] * (lam * fixed)[None, :], axis=1) + np.sum(r[i] * power * e, axis=1))
                 else:
                     first = np.real(np.sum(r[i] * power * e, axis=1))
-                return first, np.real(np.sum(r[i] * (power * lam) * e, axis=1))
+                second = np.real(np.sum(r[i] * (power * lam) * e, axis=1))
+                if forced:
+                    absolute = (k0 + step[i]) * h + t
+                    amplitude = self.signal_harmonic[signal[i]]
+                    first = first + self._harmonic(amplitude, absolute, derivative)
+                    second = second + self._harmonic(amplitude, absolute, derivative + 1)
+                return first, second
             return f
 
         sig, step = np.nonzero(change)
@@ -1158,6 +1356,8 @@ class _StuckModalRun(_common.Run):
             roots = _newton_bracketed(evaluate(sig, step, 1), a, b, fa, fb, guess, xtol, 0.1 * noise_b[keep])
             e = np.exp(lam[None, :] * roots[:, None]) * diff[:, step].T
             x = np.real(np.sum(rows[sig] * (fixed[None, :] + e), axis=1)) + self.signal_offset[sig]
+            if forced:
+                x = x + self._harmonic(self.signal_harmonic[sig], (k0 + step) * h + roots, 0)
             for i, t, value in zip(sig, (k0 + step) * h + roots, x):
                 self.log.add(i, float(t), value)
         return sign1[:, -1]
@@ -1207,10 +1407,19 @@ class _StuckModalRun(_common.Run):
                 c = c + coef.moment_forced[r][k] * seg.g[k]
             conv.append(c)
         rows = self.stretch_rows[moving]
+        harmonic = None
+        if self.load is not None:  # integral_0^tau e^{i omega t} t^j / j! dt = e^{i omega tau} tau^(j+1) phi_(j+1)(-i omega tau)
+            omega = self.load.omega
+            ph = phi_functions(np.array([-1j * omega * tau]), p)[:, 0]
+            rotation = self.stretch_harmonic[moving] * np.exp(1j * omega * (seg.t0 + tau))
+            harmonic = [np.real(rotation * (tau ** (j + 1) * ph[j + 1])) for j in range(p)]
         for k in range(1, p + 1):
             j = k - 1
             mu = sum(((-1) ** r) * tau ** (j - r) * _INVERSE_FACTORIAL[j - r] * conv[r] for r in range(j + 1))
-            total -= float((kd[moving] * seg.a[k, moving]) @ np.real(rows @ mu))
+            moment = np.real(rows @ mu)
+            if harmonic is not None:
+                moment = moment + harmonic[j]
+            total -= float((kd[moving] * seg.a[k, moving]) @ moment)
         return total
 
     def _extrema(self, seg: _Segment, carry, v0, a0, v1, a1):
@@ -1223,11 +1432,15 @@ class _StuckModalRun(_common.Run):
         if not (np.any(change) or np.any(tangent)):
             return sign1
         rows = self.signal_rows
+        harmonic = self.signal_harmonic if self.load is not None else None
         xtol = 4 * EPS * (seg.t0 + seg.tau) + 1e-300
+
+        def pick(index):
+            return None if harmonic is None else harmonic[index]
 
         def evaluate(index, derivative):
             def f(t, i):
-                obs = self._observe(seg, rows[index[i]], t, derivative + 1)
+                obs = self._observe(seg, rows[index[i]], t, derivative + 1, pick(index[i]))
                 return obs[derivative], obs[derivative + 1]
             return f
 
@@ -1242,7 +1455,7 @@ class _StuckModalRun(_common.Run):
                 evaluate(ts, 2), np.zeros(ts.size), np.full(ts.size, seg.tau), a0[ts], a1[ts],
                 seg.tau * a0[ts] / (a0[ts] - a1[ts]), 1e-6 * seg.tau,
             )
-            v_min = self._observe(seg, rows[ts], t_min, 1)[1]
+            v_min = self._observe(seg, rows[ts], t_min, 1, pick(ts))[1]
             split = (np.sign(v_min) != carry[ts]) & (np.abs(v_min) > noise[ts])
             if np.any(split):
                 ts, tm, vm = ts[split], t_min[split], v_min[split]
@@ -1269,7 +1482,7 @@ class _StuckModalRun(_common.Run):
                 secant = a + (b - a) * fa / (fa - fb)
             guess = np.where(whole, _hermite_guess(v0[index], v1[index], a0[index], a1[index], seg.tau), secant)
             roots = _newton_bracketed(evaluate(index, 1), a, b, fa, fb, guess, xtol, 0.1 * noise[index])
-            values = self._observe(seg, rows[index], roots, 0)[0] + self.signal_offset[index]
+            values = self._observe(seg, rows[index], roots, 0, pick(index))[0] + self.signal_offset[index]
             for i, tau, value in zip(index, roots, values):
                 self.log.add(i, seg.t0 + float(tau), value)
         return sign1
@@ -1284,4 +1497,15 @@ class _StuckModalRun(_common.Run):
         local = np.clip(history.times[lo:hi] - seg.t0, 0.0, seg.tau)
         q, velocity = self._modal(seg, local, 1)
         rows = self.dof_rows
-        history.fill(lo, hi, np.real(rows @ q) + self.offset[:, None], np.real(rows @ velocity))
+        self._fill_history(history, lo, hi, seg.t0 + local, np.real(rows @ q), np.real(rows @ velocity))
+
+    def _fill_history(self, history, lo, hi, times, displacement, velocity):
+        """Store the history from the unforced part's physical `displacement`, `velocity` (n_dof, k) at `times`."""
+        displacement = displacement + self.offset[:, None]
+        if self.load is not None:
+            x_p, v_p = self._harmonic_state(times)
+            displacement, velocity = displacement + self.basis @ x_p, velocity + self.basis @ v_p
+            if self.coordinates.rigid is not None:
+                x_r, v_r = self.coordinates.rigid_motion(times)
+                displacement, velocity = displacement + x_r, velocity + v_r
+        history.fill(lo, hi, displacement, velocity)
