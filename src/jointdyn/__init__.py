@@ -11,7 +11,10 @@ quasi-static push. The package answers
   methods of Foelsche, Griffin and Bielak, single DOF and modal);
 - design questions (:func:`optimize`, :func:`verify`: the slip force, i.e.
   normal load, that damps a mode best; :func:`compare`: every method
-  against the exact one).
+  against the exact one);
+- the steady forced response (:func:`forced_response`: harmonic balance
+  with continuation in frequency and stability, or a synthesis from a
+  backbone, for a :class:`HarmonicForce`).
 
 A typical task::
 
@@ -49,6 +52,8 @@ _EXPORTS = {
     "optimize": "jointdyn.optimize",
     "verify": "jointdyn.optimize",
     "compare": "jointdyn.compare",
+    "forced_response": "jointdyn.forced",
+    "HarmonicForce": "jointdyn.forcing",
     "examples": "jointdyn.examples",
 }
 

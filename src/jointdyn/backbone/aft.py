@@ -251,6 +251,8 @@ def exact_forces(elements: JenkinsElements, basis: HarmonicBasis, q) -> tuple[np
     slip = elements.slip_force
     phi = slip / k
     reversals = _reversals(basis, q)
+    if reversals is not None and k.size == 1:
+        return _one_element_forces(float(k[0]), float(slip[0]), basis, q, reversals)
     if reversals is None:  # constant stretch: every element is a spring with a clipped slider
         u0 = float(basis.values(0.0) @ q)
         slider = np.clip(0.0, u0 - phi, u0 + phi)
@@ -337,6 +339,84 @@ def exact_forces(elements: JenkinsElements, basis: HarmonicBasis, q) -> tuple[np
     product = basis.product_integrals(stuck_integrals)
     jacobian = product - anchored.T @ basis.values(theta_r)
     forces = product @ q + constant
+    return basis.weights * forces, basis.weights[:, None] * jacobian
+
+
+def _one_element_forces(k: float, slip: float, basis: HarmonicBasis, q: np.ndarray, reversals):
+    """:func:`exact_forces` of one Jenkins element (a Jenkins joint), the walk in plain floats.
+
+    The same pieces as the general version (module docstring): a stuck
+    piece ``[a, b]`` with slider ``y`` anchored at reversal ``r`` adds
+    ``k (P q - y I)`` to the force and ``k (P - I b(theta_r)^T)`` to the
+    Jacobian (``P`` its product integrals, ``I`` its basis integrals); a
+    slipping one ``+-F I``. Numpy's cost per call dominates for one element,
+    so the walk and the onset roots use floats, and numpy only the few
+    array operations at the end.
+    """
+    theta_r, u_r = reversals
+    phi = slip / k
+    times, values = theta_r.tolist(), u_r.tolist()
+    n_rev = len(times)
+    u_max, u_min = values[0], min(values)
+    if u_max - u_min <= 2.0 * phi:  # stuck over the whole period: a spring with its slider clipped
+        slider = min(max(0.0, u_max - phi), u_min + phi)
+        constant = np.where(basis.orders == 0, 1.0, 0.0)
+        forces = k * (q - slider * constant)
+        jacobian = k * np.eye(basis.n)
+        if slider != 0.0:
+            anchor = times[0] if u_max - phi > 0.0 else times[values.index(u_min)]
+            jacobian -= k * np.outer(constant, basis.values(anchor))
+        return forces, jacobian
+    coefficients = q.tolist()
+    ends = times[1:] + [times[0] + 2.0 * np.pi]
+    stops = values[1:] + values[:1]
+    breaks = list(times) + [ends[-1]]  # phases whose primitives are needed: reversals, then onsets
+    stuck = []  # (start break, end break, slider, anchor reversal)
+    slips = []  # (onset break, end break, direction)
+    slider, anchor = u_max - phi, 0
+    for r in range(n_rev):
+        direction = -1.0 if r % 2 == 0 else 1.0  # falling after a maximum
+        target = slider + direction * phi
+        if (stops[r] - target) * direction <= 0.0:
+            stuck.append((r, r + 1, slider, anchor))
+            continue
+        low, high = times[r], ends[r]
+        centre, half = 0.5 * (values[r] + stops[r]), 0.5 * (values[r] - stops[r])
+        guess = low + (high - low) / np.pi * math.acos(min(max((target - centre) / half, -1.0), 1.0))
+        noise = 1e-14 * (float(np.abs(q).sum()) + abs(target))
+
+        def scalar(theta, i, target=target):
+            value, slope = basis.evaluate_scalar(theta, coefficients, 1)
+            return value - target, slope
+
+        onset = _scalar_newton(scalar, np.array([low]), np.array([high]), np.array([guess]), noise, 8)
+        if onset is None:
+            def gap(theta, which, target=target):
+                value, slope = basis.evaluate(theta, q, 1)
+                return value - target, slope
+
+            onset = _newton_roots(gap, np.array([low]), np.array([high]), np.array([guess]), noise)
+        breaks.append(float(onset[0]))
+        stuck.append((r, len(breaks) - 1, slider, anchor))
+        slips.append((len(breaks) - 1, r + 1, direction))
+        slider, anchor = stops[r] - direction * phi, (r + 1) % n_rev
+    primitives = basis.primitives(np.array(breaks))
+    start = np.array([piece[0] for piece in stuck])
+    stop = np.array([piece[1] for piece in stuck])
+    pieces = primitives[stop] - primitives[start]  # (n_stuck, 4H + 1)
+    product = basis.product_integrals(pieces.sum(axis=0))
+    integrals = basis.basis_integrals(pieces)  # (n_stuck, n)
+    sliders = np.array([piece[2] for piece in stuck])
+    anchors = np.zeros((n_rev, basis.n))
+    np.add.at(anchors, np.array([piece[3] for piece in stuck]), integrals)
+    constant = -k * (sliders @ integrals)
+    if slips:
+        onsets = np.array([piece[0] for piece in slips])
+        finals = np.array([piece[1] for piece in slips])
+        directions = np.array([piece[2] for piece in slips])
+        constant += slip * (directions @ basis.basis_integrals(primitives[finals] - primitives[onsets]))
+    forces = k * (product @ q) + constant
+    jacobian = k * (product - anchors.T @ basis.values(theta_r))
     return basis.weights * forces, basis.weights[:, None] * jacobian
 
 

@@ -21,6 +21,7 @@ function ``fun(z, p) -> (R, dR/dz, dR/dp)`` of the unknowns ``z`` (shape
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -222,6 +223,12 @@ class Branch:
         (error ``O(h^3)`` in the step ``h``).
     iterations : int
         Jacobian evaluations in all (-).
+    end : str
+        Why the branch stopped: ``"end"`` (the parameter passed `p_end`),
+        ``"start"`` (it turned back and passed `p0`) or ``"max_points"``.
+    corners : int
+        Corners of the branch passed by the fixed-coordinate step of
+        :func:`arclength` (-).
     """
 
     z: np.ndarray
@@ -229,6 +236,8 @@ class Branch:
     folds: tuple
     fold_parameters: tuple
     iterations: int
+    end: str = "end"
+    corners: int = 0
 
 
 def _tangent(jacobian, d_parameter, weights, previous=None):
@@ -246,7 +255,7 @@ def _tangent(jacobian, d_parameter, weights, previous=None):
 
 def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_step: float | None = None,
               max_step: float | None = None, max_points: int = 10_000, tolerance: float = 1e-11,
-              max_iterations: int = 12, target_iterations: int = 4) -> Branch:
+              max_iterations: int = 12, target_iterations: int = 4, observe=None) -> Branch:
     """Pseudo-arclength continuation of ``R(z, p) = 0`` from ``(z0, p0)`` until ``p`` passes `p_end`.
 
     Parameters
@@ -260,17 +269,27 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
     step : float
         First arclength step (in the weighted norm).
     weights : array_like, shape (n + 1,) or None
-        Scale of each unknown and of the parameter in the arclength; None: ones.
+        Scale of each unknown and of the parameter in the arclength: the
+        norm is that of ``weights * (z, p)``, and a correction has converged
+        when ``max |weights * dw| <= tolerance``. None: ones, and the
+        convergence is relative to ``max(1, |w|)``.
     min_step, max_step : float or None
         Step limits; defaults ``step / 1024`` and ``4 step``.
     max_points : int
         Safety limit on the number of points.
     target_iterations : int
         Corrector iterations aimed at: fewer lengthen the step (up to twice), more shorten it.
+    observe : callable or None
+        ``observe(z, p, jacobian)`` at every accepted point (the first one
+        included), with ``dR/dz`` of the corrector's last iterate (a
+        converged step away from the point): for a stability analysis
+        without a further evaluation of `fun`.
 
     Returns
     -------
     Branch
+        It stops when ``p`` passes `p_end`, or when the branch turns back
+        and passes `p0` (:attr:`Branch.end` says which).
 
     Raises
     ------
@@ -283,53 +302,64 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
     orientation kept from one point to the next), the predictor is
     ``w + h t`` and the corrector solves ``R(w) = 0``,
     ``(t * weights^2) . (w - w_pred) = 0`` by Newton's method; folds in
-    ``p`` need no special treatment.
+    ``p`` need no special treatment. The tangent at a new point is the null
+    vector of ``[dR/dz, dR/dp]`` from the corrector's last Jacobian.
     """
+    scaled = weights is not None
     weights = np.ones(np.size(z0) + 1) if weights is None else np.asarray(weights, dtype=float)
     min_step = step / 1024.0 if min_step is None else min_step
     max_step = 4.0 * step if max_step is None else max_step
-    first = newton(fun, z0, p0, tolerance, 30)
+    first = newton(fun, z0, p0, tolerance, 30, scale=(1.0 / weights[:-1]) if scaled else None)
     total = first.iterations
     w = np.r_[first.z, p0]
-    residual, jacobian, d_parameter = fun(first.z, p0)
-    tangent = _tangent(jacobian, d_parameter, weights)
+    tangent = _tangent(first.jacobian, first.d_parameter, weights)
     if (tangent[-1] > 0.0) != (p_end > p0):
         tangent = -tangent
+    if observe is not None:
+        observe(first.z, p0, first.jacobian)
     points, params, slopes, lengths = [first.z], [p0], [tangent[-1]], []
     h = step
+    end = "max_points"
+    corners = 0
     while len(points) < max_points:
         predicted = w + h * tangent
-        trial = predicted.copy()
-        converged = False
-        for iteration in range(1, max_iterations + 1):
-            residual, jacobian, d_parameter = fun(trial[:-1], trial[-1])
-            total += 1
-            system = np.vstack([np.column_stack([jacobian, d_parameter]), tangent * weights**2])
-            rhs = np.r_[residual, (tangent * weights**2) @ (trial - predicted)]
-            try:
-                correction = np.linalg.solve(system, rhs)
-            except np.linalg.LinAlgError:
-                break
-            trial = trial - correction
-            if not np.all(np.isfinite(trial)):
-                break
-            if np.max(np.abs(correction) / np.maximum(np.abs(trial), 1.0)) <= tolerance:
-                converged = True
-                break
+        normal = tangent * weights**2
+        converged, trial, values, evaluations, iteration = _correct(fun, predicted, normal, normal @ predicted,
+                                                                    tolerance, max_iterations, weights, scaled)
+        total += evaluations
+        if not converged and h < CORNER_FRACTION * step:
+            converged, trial, values, evaluations = _corner(fun, w, tangent, step, weights, tolerance,
+                                                            max_iterations, scaled)
+            total += evaluations
+            iteration = max_iterations
+            corners += converged
         if not converged:
             h *= 0.5
             if h < min_step:
                 raise ContinuationError(f"arclength continuation failed at parameter {w[-1]:.6g} with the "
                                         f"smallest step {min_step:.3g}")
             continue
-        residual, jacobian, d_parameter = fun(trial[:-1], trial[-1])
-        tangent = _tangent(jacobian, d_parameter, weights, tangent * weights**2)
+        _, jacobian, d_parameter = values
+        try:
+            new_tangent = _tangent(jacobian, d_parameter, weights, tangent * weights**2)
+        except np.linalg.LinAlgError:
+            raise ContinuationError(f"arclength continuation: no tangent at parameter {trial[-1]:.6g}") from None
+        if iteration == max_iterations:  # past a corner: orient the tangent away from the last point
+            new_tangent = new_tangent if new_tangent @ ((trial - w) * weights**2) >= 0.0 else -new_tangent
+            h = min(h, step)
+        tangent = new_tangent
         lengths.append(float(np.linalg.norm((trial - w) * weights)))
         w = trial
         points.append(w[:-1].copy())
         params.append(w[-1])
         slopes.append(tangent[-1])
+        if observe is not None:
+            observe(points[-1], params[-1], jacobian)
         if (w[-1] - p_end) * (p_end - p0) >= 0.0:
+            end = "end"
+            break
+        if (w[-1] - p0) * (p_end - p0) < 0.0:
+            end = "start"
             break
         h = min(max_step, h * 2.0) if iteration < target_iterations else (
             max(min_step, h * 0.5) if iteration > target_iterations + 2 else h)
@@ -337,7 +367,91 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
     folds = tuple(int(i) for i in np.flatnonzero(np.sign(slopes[1:]) != np.sign(slopes[:-1])))
     fold_parameters = tuple(_hermite_turning_point(params[i], params[i + 1], slopes[i], slopes[i + 1], lengths[i])
                             for i in folds)
-    return Branch(np.array(points), np.array(params), folds, fold_parameters, total)
+    return Branch(np.array(points), np.array(params), folds, fold_parameters, total, end, corners)
+
+
+#: Below this fraction of the first step, a failing corrector is taken to be at a corner of the branch.
+CORNER_FRACTION = 1.0 / 64.0
+
+#: A step past a corner is refused if it points within this angle of straight back (radians).
+CORNER_BACK_ANGLE = math.radians(20.0)
+
+
+def _correct(fun, trial, normal, value, tolerance, max_iterations, weights, scaled):
+    """Newton's method on ``R(w) = 0``, ``normal . w = value`` from `trial`, a step that does not reduce the residual halved.
+
+    Returns ``(converged, w, (R, dR/dz, dR/dp) at the last iterate, evaluations, iterations)``.
+    """
+    trial = np.array(trial, dtype=float)
+    values = fun(trial[:-1], trial[-1])
+    evaluations = 1
+    for iteration in range(1, max_iterations + 1):
+        residual, jacobian, d_parameter = values
+        if not np.all(np.isfinite(residual)):
+            break
+        system = np.vstack([np.column_stack([jacobian, d_parameter]), normal])
+        rhs = np.r_[residual, normal @ trial - value]
+        try:
+            correction = np.linalg.solve(system, rhs)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(correction)):
+            break
+        size = np.abs(correction) * weights if scaled else np.abs(correction) / np.maximum(
+            np.abs(trial - correction), 1.0)
+        if np.max(size) <= tolerance:
+            return True, trial - correction, values, evaluations, iteration
+        # a full step that does not reduce the residual is halved (the joint forces have kinks)
+        norm = float(np.linalg.norm(rhs))
+        factor = 1.0
+        for backtrack in range(MAX_BACKTRACKS + 1):
+            candidate = trial - factor * correction
+            values = fun(candidate[:-1], candidate[-1])
+            evaluations += 1
+            reduced = np.linalg.norm(np.r_[values[0], normal @ candidate - value])
+            if (np.isfinite(reduced) and reduced < norm) or backtrack == MAX_BACKTRACKS:
+                break
+            factor *= 0.5
+        trial = candidate
+    return False, trial, values, evaluations, max_iterations
+
+
+def _corner(fun, w, tangent, step, weights, tolerance, max_iterations, scaled):
+    """A point one `step` past a corner of the branch at `w`, where the pseudo-arclength corrector fails.
+
+    Where the branch turns by more than a right angle at a kink of ``R``
+    (a slip onset grazing a reversal of a joint's stretch, say), the
+    hyperplane normal to the old tangent does not meet it again. The step
+    instead fixes one coordinate at ``w_c +- step / weights_c`` (the
+    parameter onward, then the unknown of largest weighted tangent
+    component either way, then the parameter backward: a branch that turns
+    back at the corner) and keeps the first solution that does not lead
+    straight back (within :data:`CORNER_BACK_ANGLE` of ``-tangent``).
+
+    Returns ``(converged, w, values, evaluations)``.
+    """
+    scaled_tangent = tangent * weights
+    forward = 1.0 if tangent[-1] >= 0.0 else -1.0
+    largest = int(np.argmax(np.abs(scaled_tangent[:-1])))
+    candidates = ((w.size - 1, forward), (largest, 1.0), (largest, -1.0), (w.size - 1, -forward))
+    evaluations = 0
+    values = None
+    for coordinate, sign in candidates:
+        normal = np.zeros(w.size)
+        normal[coordinate] = 1.0
+        target = w[coordinate] + sign * step / weights[coordinate]
+        guess = w.copy()
+        guess[coordinate] = target
+        converged, trial, values, count, _ = _correct(fun, guess, normal, target, tolerance, max_iterations,
+                                                      weights, scaled)
+        evaluations += count
+        if not converged:
+            continue
+        direction = (trial - w) * weights
+        length = float(np.linalg.norm(direction))
+        if length > 0.0 and -(direction @ scaled_tangent) / length < math.cos(CORNER_BACK_ANGLE):
+            return True, trial, values, evaluations
+    return False, w, values, evaluations
 
 
 def _hermite_turning_point(p0, p1, d0, d1, h):
