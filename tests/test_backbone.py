@@ -616,3 +616,55 @@ def test_describing_function_sparse_jacobian_path_agrees_with_the_dense_one(monk
     sparse = backbone(model, method=method, amplitudes=amplitudes)
     np.testing.assert_allclose(sparse.omega, dense.omega, rtol=1e-12)
     np.testing.assert_allclose(sparse.zeta, dense.zeta, rtol=1e-10)
+
+
+# -- the core's additions for the forced response --------------------------------------------------------
+def test_one_element_aft_path_equals_the_general_one():
+    """One element (the fast path) against the same law as two half elements (the vectorised walk)."""
+    one = JenkinsElements([0.5], [0.5])
+    halves = JenkinsElements([0.25, 0.25], [0.25, 0.25])
+    rng = np.random.default_rng(11)
+    for odd in (True, False):
+        for harmonics in (1, 3, 7):
+            basis = HarmonicBasis(harmonics, odd=odd)
+            for _ in range(60):
+                q = rng.normal(size=basis.n) * rng.choice([0.3, 1.0, 3.0])
+                q[basis.first[0]] += rng.choice([0.5, 3.0])
+                f1, j1 = aft.exact_forces(one, basis, q)
+                f2, j2 = aft.exact_forces(halves, basis, q)
+                np.testing.assert_allclose(f1, f2, atol=1e-12)
+                np.testing.assert_allclose(j1, j2, atol=1e-12)
+
+
+def test_slip_schedule_against_the_sampled_return_mapping():
+    elements = JenkinsElements([0.5, 1.0, 2.0], [0.1, 0.6, 5.0])
+    basis = HarmonicBasis(5)
+    q = np.zeros(basis.n)
+    q[basis.first[0]], q[basis.first[1] + 2], q[0] = 1.0, 0.2, 0.1
+    schedule = aft.slip_schedule(elements, basis, q)
+    assert schedule.slipping.tolist() == [True, True, False]
+    theta = schedule.start + np.linspace(0.0, 2 * np.pi, 200_001)
+    u = basis.values(theta) @ q
+    sliders = np.where(schedule.slipping, u[0] - elements.x_crit, 0.0)
+    moving = np.zeros((theta.size, 3), dtype=bool)
+    for i in range(1, theta.size):
+        new = np.clip(sliders, u[i] - elements.x_crit, u[i] + elements.x_crit)
+        moving[i] = new != sliders
+        sliders = new
+    for e in range(2):
+        inside = np.zeros(theta.size, dtype=bool)
+        for onset, end in zip(schedule.onsets[e], schedule.ends[e]):
+            inside |= (theta > onset) & (theta < end)
+        assert np.mean(inside[1:] == moving[1:, e]) > 0.9999
+
+
+def corner(z, p):
+    """``z = 5 p`` for ``p < 0``, ``z = -5 p`` for ``p > 0``: a corner of 157 degrees at the origin."""
+    return np.array([z[0] - 5.0 * p + 10.0 * max(p, 0.0)]), np.array([[1.0]]), np.array([-5.0 + (10.0 if p > 0 else 0.0)])
+
+
+def test_arclength_continuation_passes_a_sharp_corner():
+    branch = continuation.arclength(corner, [-5.0], -1.0, 1.0, 0.05)
+    assert branch.end == "end" and branch.corners >= 1 and branch.folds == ()
+    np.testing.assert_allclose(branch.z[:, 0], -5.0 * np.abs(branch.parameter), atol=1e-10)
+    assert np.all(np.diff(branch.parameter) > 0)

@@ -23,6 +23,7 @@ from jointdyn.backbone import EPMC, continuation
 from jointdyn.backbone.harmonic import HarmonicBasis
 from jointdyn.forced import BackboneSynthesis, ForcedResponse, HarmonicBalance, forced_response
 from jointdyn.forced._balance import Balance
+from jointdyn.forced.floquet import Monodromy
 from jointdyn.forced.stability import Hill, hill_exponents
 from jointdyn.forcing import HarmonicForce
 from jointdyn.joints.base import Joint
@@ -113,6 +114,92 @@ def test_hill_exponents_of_a_linear_oscillator():
             np.testing.assert_allclose(exponents.real, -damping / (2 * mass), rtol=1e-10)
             closest = min(abs(natural - p * omega) for p in basis.orders)
             np.testing.assert_allclose(np.abs(exponents.imag), closest, rtol=1e-9, atol=1e-12)
+    # the monodromy: multipliers exp(lambda T) of the stuck oscillator
+    structure = Structure.single_dof(mass, stiffness - 1.0, damping, JenkinsJoint("J", 1.0, 1e9))
+    curve = forced_response(structure, force={"x1": 0.1}, omega=(0.5, 2.5), harmonics=3,
+                            method=HarmonicBalance(n_points=20)).curves[0]
+    np.testing.assert_allclose(curve.growth_rate, -damping / (2 * mass), rtol=1e-9)
+
+
+def jenkins_poincare_map(structure, load, omega, state):
+    """One forcing period of the single-DOF Jenkins system from ``(x, v, y, mode)`` at ``t = 0`` (mode 0: stuck)."""
+    joint = structure.joints[0]
+    kd, slip = joint.stiffness, joint.slip_force
+    m, c, k = structure.mass[0, 0], structure.damping[0, 0], structure.stiffness[0, 0]
+    x, v, y, mode = state
+    t, end = 0.0, 2 * np.pi / omega
+    while t < end:
+        def rhs(t, z, mode=mode, y=y):
+            force = kd * (z[0] - y) if mode == 0 else mode * slip
+            return [z[1], (load * np.cos(omega * t) - c * z[1] - k * z[0] - force) / m]
+
+        if mode == 0:
+            def up(t, z, y=y):
+                return kd * (z[0] - y) - slip
+
+            def down(t, z, y=y):
+                return kd * (z[0] - y) + slip
+
+            up.terminal = down.terminal = True
+            up.direction, down.direction = 1, -1
+            events = [up, down]
+        else:
+            def reverse(t, z):
+                return z[1]
+
+            reverse.terminal, reverse.direction = True, -mode
+            events = [reverse]
+        solution = integrate.solve_ivp(rhs, (t, end), [x, v], method="DOP853", rtol=1e-12, atol=1e-14, events=events)
+        t, (x, v) = solution.t[-1], solution.y[:, -1]
+        if solution.status == 1:
+            if mode == 0:
+                mode = 1 if solution.t_events[0].size else -1
+            else:
+                y, mode = x - mode * slip / kd, 0
+    return x, v, y, mode
+
+
+def test_monodromy_against_finite_differences_of_the_time_integrated_poincare_map():
+    """The exact variational monodromy along the H = 15 orbit against the Jacobian of the integrated map (stuck at t = 0)."""
+    structure = examples.single_dof(0.5, damping=0.05).structure
+    load = 0.15
+    for omega in (0.93, 1.0):
+        state = (0.0, 0.0, 0.0, 0)
+        for _ in range(150):  # to steady state
+            state = jenkins_poincare_map(structure, load, omega, state)
+        x, v, y, mode = state
+        assert mode == 0
+        h = 1e-6
+        columns = []
+        for j in range(3):
+            step = np.zeros(3)
+            step[j] = h
+            plus = jenkins_poincare_map(structure, load, omega, (x + step[0], v + step[1], y + step[2], 0))
+            minus = jenkins_poincare_map(structure, load, omega, (x - step[0], v - step[1], y - step[2], 0))
+            columns.append((np.array(plus[:3]) - np.array(minus[:3])) / (2 * h))
+        reference = np.sort(np.abs(np.linalg.eigvals(np.array(columns).T)))[::-1]
+        curve = forced_response(structure, force={"x1": load}, omega=(omega, omega + 0.01), harmonics=15,
+                                method=HarmonicBalance(n_points=10)).curves[0]
+        multipliers = Monodromy(structure, HarmonicBasis(15, odd=True)).multipliers(curve.coefficients[0], omega)
+        # the dominant multiplier to 1e-4, the small one to 2e-3: the orbit is the balance's, truncated at H = 15
+        assert abs(multipliers[0]) == pytest.approx(reference[0], rel=1e-4)
+        assert abs(multipliers[1]) == pytest.approx(reference[1], rel=2e-3)
+        assert curve.growth_rate[0] == pytest.approx(math.log(reference[0]) * omega / (2 * np.pi), rel=1e-3)
+
+
+def test_monodromy_respects_passivity_where_hills_method_does_not():
+    """Jenkins joints are passive, so no forced response is unstable (floquet module); Hill's method, with the
+    sliders' memory made instantaneous, marks part of a six-DOF chain's resonance unstable."""
+    model = examples.chain(n_dof=6, joints_at=(1, 3, 5))
+    curves = {method: forced_response(model, force={"x6": 0.05}, omega=(0.2, 0.5), harmonics=3,
+                                      method=HarmonicBalance(stability=method, n_points=40)).curves[0]
+              for method in ("monodromy", "hill")}
+    assert curves["monodromy"].stable.all() and curves["monodromy"].growth_rate.max() < 0
+    assert not curves["hill"].stable.all()
+    iwan = Structure.single_dof(1.0, 0.5, 0.0, IwanJoint("I", 1.0, 0.5, -0.5, 0.2))
+    result = forced_response(iwan, force={"x1": 0.1}, omega=(0.7, 1.4), harmonics=3, method=HarmonicBalance(n_points=30))
+    assert result.stability_method == "monodromy"
+    assert np.all(result.curves[0].growth_rate <= 1e-9)  # no viscous damping: only the joint damps
 
 
 def describing_function_amplitude(joint, k, c, force, omega, guess):
@@ -235,7 +322,7 @@ def test_continuation_through_the_folds_of_a_duffing_curve_and_its_unstable_midd
     assert not curve.stable[first + 1:second + 1].any()
     assert np.all(curve.growth_rate[first + 1:second + 1] > 0) and np.all(curve.growth_rate[:first + 1] < 0)
     # the middle branch has a real positive exponent: det J < 0 there
-    assert result.stability_method == "hill"
+    assert result.stability_method == "hill"  # "auto" for a joint known by its describing function
 
 
 def test_measured_joints_enter_with_one_harmonic_only():
@@ -385,10 +472,11 @@ def test_harmonic_balance_agrees_with_time_integration_at_steady_state():
 def test_iwan_joint_in_the_balance():
     iwan = IwanJoint("I", 1.0, 0.5, -0.5, 0.2)
     structure = Structure.single_dof(1.0, 0.5, 0.02, iwan)
-    three = forced_response(structure, force={"x1": 0.1}, omega=(0.7, 1.4), harmonics=3).curves[0]
-    one = forced_response(structure, force={"x1": 0.1}, omega=(0.7, 1.4), harmonics=1).curves[0]
+    fast = HarmonicBalance(stability=None, n_points=80)  # the passivity test computes an Iwan joint's stability
+    three = forced_response(structure, force={"x1": 0.1}, omega=(0.7, 1.4), harmonics=3, method=fast).curves[0]
+    one = forced_response(structure, force={"x1": 0.1}, omega=(0.7, 1.4), harmonics=1, method=fast).curves[0]
     synthesis = forced_response(structure, force={"x1": 0.1}, omega=(0.7, 1.4), method="backbone").curves[0]
-    assert three.stable.all()
+    assert three.stable is None
     # the balance uses the discretised sliders, the describing-function backbone the closed form
     assert abs(one.peak(0)[1] / synthesis.peak(0)[1] - 1) < 2e-2
     assert abs(three.peak(0)[1] / one.peak(0)[1] - 1) < 2e-2
@@ -397,9 +485,9 @@ def test_iwan_joint_in_the_balance():
 def test_ritz_reduction_of_a_chain():
     model = examples.chain(n_dof=24, joints_at=(2, 11, 20))
     full = forced_response(model, force={"x24": 0.02}, omega=(0.05, 0.12), harmonics=3,
-                           method=HarmonicBalance(stability=False)).curves[0]
+                           method=HarmonicBalance(stability=None)).curves[0]
     reduced_result = forced_response(model, force={"x24": 0.02}, omega=(0.05, 0.12), harmonics=3,
-                                     method=HarmonicBalance(n_modes=4, stability=False))
+                                     method=HarmonicBalance(n_modes=4, stability=None))
     reduced = reduced_result.curves[0]
     assert reduced_result.details["reduction"]["size"] == 4 + 3 + 1
     assert reduced.first_harmonic.shape == full.first_harmonic.shape

@@ -54,6 +54,7 @@ acts through the stuck stiffness.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -418,6 +419,90 @@ def _one_element_forces(k: float, slip: float, basis: HarmonicBasis, q: np.ndarr
     forces = k * (product @ q) + constant
     jacobian = k * (product - anchors.T @ basis.values(theta_r))
     return basis.weights * forces, basis.weights[:, None] * jacobian
+
+
+@dataclass(frozen=True)
+class SlipSchedule:
+    """When each Jenkins element of a joint slips in the steady periodic state (:func:`slip_schedule`).
+
+    Attributes
+    ----------
+    start : float
+        Phase of the global maximum of the stretch, where the period is
+        taken to start (radians).
+    slipping : ndarray of bool, shape (n_elements,)
+        Whether the element slips somewhere in the period.
+    onsets, ends : tuple of ndarray, one per element
+        Phases (radians, in ``[start, start + 2 pi]``) at which each slip of
+        the element starts (its force reaches ``+-F``) and ends (the
+        stretch reverses). Empty for an element that never slips.
+    """
+
+    start: float
+    slipping: np.ndarray
+    onsets: tuple
+    ends: tuple
+
+
+def slip_schedule(elements: JenkinsElements, basis: HarmonicBasis, q) -> SlipSchedule:
+    """The stick/slip phases of each element for the periodic stretch ``u = q . b`` (length).
+
+    The walk of :func:`exact_forces` from the global maximum (module
+    docstring, steady state), reporting the intervals instead of their
+    integrals: an element that slips starts a slip where the stretch has
+    moved ``2 F / k`` from where it last stopped slipping, and the slip ends
+    at the next reversal. Used for the exact monodromy of the variational
+    equation (:mod:`jointdyn.forced.floquet`).
+    """
+    q = np.asarray(q, dtype=float)
+    k, slip = elements.stiffness, elements.slip_force
+    phi = slip / k
+    n_e = k.size
+    reversals = _reversals(basis, q)
+    if reversals is None:
+        empty = tuple(np.zeros(0) for _ in range(n_e))
+        return SlipSchedule(0.0, np.zeros(n_e, dtype=bool), empty, empty)
+    theta_r, u_r = reversals
+    n_rev = theta_r.size
+    ends = np.append(theta_r[1:], theta_r[0] + 2.0 * np.pi)
+    u_stop = np.append(u_r[1:], u_r[0])
+    slipping = (u_r[0] - np.min(u_r)) > 2.0 * phi
+    onsets = [[] for _ in range(n_e)]
+    finals = [[] for _ in range(n_e)]
+    slider = np.where(slipping, u_r[0] - phi, 0.0)
+    pending = []  # (reversal, element, target)
+    for r in range(n_rev):
+        direction = -1.0 if r % 2 == 0 else 1.0
+        target = slider + direction * phi
+        slips = slipping & ((u_stop[r] - target) * direction > 0.0)
+        for e in np.flatnonzero(slips):
+            pending.append((r, int(e), float(target[e])))
+        slider = np.where(slips, u_stop[r] - direction * phi, slider)
+    if pending:
+        rows = np.array([item[0] for item in pending])
+        targets = np.array([item[2] for item in pending])
+
+        def gap(theta, which):
+            value, slope = basis.evaluate(theta, q, 1)
+            return value - targets[which], slope
+
+        coefficients = q.tolist()
+
+        def scalar(theta, i):
+            value, slope = basis.evaluate_scalar(theta, coefficients, 1)
+            return value - targets[i], slope
+
+        centre = 0.5 * (u_r[rows] + u_stop[rows])
+        half = 0.5 * (u_r[rows] - u_stop[rows])
+        low, high = theta_r[rows], ends[rows]
+        guess = low + (high - low) / np.pi * np.arccos(np.clip((targets - centre) / half, -1.0, 1.0))
+        noise = 1e-14 * (float(np.abs(q).sum()) + float(np.abs(targets).max()))
+        phases = _newton_roots(gap, low, high, guess, noise, scalar=scalar)
+        for (r, e, _), phase in zip(pending, phases.tolist()):
+            onsets[e].append(phase)
+            finals[e].append(float(ends[r]))
+    return SlipSchedule(float(theta_r[0]), slipping, tuple(np.array(x) for x in onsets),
+                        tuple(np.array(x) for x in finals))
 
 
 def sampled_forces(elements: JenkinsElements, basis: HarmonicBasis, q, n_samples: int = 256):

@@ -8,9 +8,11 @@ force level, for the load ``F cos(Omega t)`` on named DOFs
 - ``"hb"`` (:class:`HarmonicBalance`, the default): multi-harmonic balance
   with the joints' steady hysteresis by the backbone core's AFT (exact for
   Jenkins and Iwan joints, analytic Jacobians), pseudo-arclength
-  continuation in frequency through folds, stability of every point by
-  Hill's method (:mod:`jointdyn.forced.stability`), optionally on a Ritz
-  reduction of a large structure;
+  continuation in frequency through folds and corners, stability of every
+  point from the exact monodromy of the piecewise-linear variational
+  equation (:mod:`jointdyn.forced.floquet`) or by Hill's method
+  (:mod:`jointdyn.forced.stability`), optionally on a Ritz reduction of a
+  large structure;
 - ``"backbone"`` (:class:`BackboneSynthesis`): single nonlinear mode
   theory, the resonance of one mode synthesised in closed form from its
   backbone by any route (:func:`jointdyn.backbone.backbone`), with the slow

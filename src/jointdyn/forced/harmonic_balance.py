@@ -36,8 +36,21 @@ stuck linear response, or, if that fails, a homotopy in the load from 1e-3
 of it (where the joints are stuck). The last point is put on ``omega_hi``
 exactly.
 
-**Stability** of every point by Hill's method
-(:mod:`jointdyn.forced.stability`) with the corrector's Jacobian.
+**Corners.** Where a slip onset grazes a reversal of a joint's stretch
+(the cusp of a superharmonic resonance, say) the curve can turn by more
+than a right angle; the continuation steps past such a corner with one
+coordinate fixed (:func:`~jointdyn.backbone.continuation.arclength`) and
+counts it (:attr:`~jointdyn.results.forced.ResponseCurve.corners`).
+
+**Stability** of every point: by default the Floquet multipliers of the
+exact piecewise-linear variational equation along the balance's orbit
+(:mod:`jointdyn.forced.floquet`), for joints with force laws; Hill's
+method on the corrector's Jacobian (:mod:`jointdyn.forced.stability`) for
+a joint known only by its describing function, or on request. Hill's
+method treats the sliders' memory as instantaneous, which misplaces the
+growth rates of perturbations at frequencies well above the forcing: on a
+six-DOF chain with three joints it marks part of the resonance unstable,
+where the exact monodromy (and the joints' passivity) show it is not.
 
 **Large models.** `n_modes` projects the structure on a Ritz basis of its
 lowest stuck modes and the static responses to the joint forces and the
@@ -56,6 +69,7 @@ import numpy as np
 from jointdyn import _validate
 from jointdyn.backbone import continuation
 from jointdyn.backbone.harmonic import HarmonicBasis
+from jointdyn.forced import floquet
 from jointdyn.forced import stability as hill
 from jointdyn.forced._balance import Balance
 from jointdyn.forced._reduction import reduce_structure, ritz_basis
@@ -64,6 +78,9 @@ from jointdyn.results.forced import ForcedResponse, ResponseCurve, TurningPoint
 from jointdyn.structure import Structure
 
 AFT_METHODS = ("exact", "sampled")
+
+#: Values of :attr:`HarmonicBalance.stability`.
+STABILITY_METHODS = ("auto", "monodromy", "hill", None)
 
 #: Points of the first, one-harmonic pass that sets the scales (:class:`HarmonicBalance`).
 SCALE_POINTS = 40
@@ -96,8 +113,15 @@ class HarmonicBalance:
     n_points : int
         Points aimed at per curve, >= 10 (the step is the curve's estimated
         arclength over `n_points`; difficult stretches get more).
-    stability : bool
-        Hill's method at every point.
+    stability : {"auto", "monodromy", "hill"} or None
+        How the stability of every point is found: ``"monodromy"``, the
+        Floquet multipliers of the exact piecewise-linear variational
+        equation (:mod:`jointdyn.forced.floquet`; joints with force laws);
+        ``"hill"``, Hill's method on the balance's Jacobian
+        (:mod:`jointdyn.forced.stability`; any joint, and the only one for
+        a joint known by its describing function); ``"auto"`` (default):
+        the monodromy when every joint has a force law, else Hill's; None:
+        not computed.
     n_modes : int or None
         Reduce the structure to its lowest `n_modes` stuck modes plus the
         static joint and load responses (None: the full structure).
@@ -112,7 +136,7 @@ class HarmonicBalance:
     aft: str = "exact"
     n_samples: int = 256
     n_points: int = 200
-    stability: bool = True
+    stability: str | None = "auto"
     n_modes: int | None = None
     tolerance: float = 1e-10
     max_points: int = 5000
@@ -130,8 +154,8 @@ class HarmonicBalance:
             raise ValueError(f"`aft` must be one of {AFT_METHODS}, got {self.aft!r}")
         if self.odd is not None and not isinstance(self.odd, bool):
             raise TypeError(f"`odd` must be True, False or None, got {self.odd!r}")
-        if not isinstance(self.stability, bool):
-            raise TypeError(f"`stability` must be True or False, got {self.stability!r}")
+        if self.stability not in STABILITY_METHODS:
+            raise ValueError(f"`stability` must be one of {STABILITY_METHODS}, got {self.stability!r}")
 
     def compute(self, structure: Structure, forces: tuple, omega_range: tuple, harmonics=None) -> ForcedResponse:
         """The response to every load of `forces` over `omega_range` (checked by :func:`jointdyn.forced.forced_response`)."""
@@ -146,21 +170,23 @@ class HarmonicBalance:
             solved = reduce_structure(structure, basis_vectors)
             details["reduction"] = {"n_modes": int(self.n_modes), "size": int(basis_vectors.shape[1])}
         basis = HarmonicBasis(h, odd)
+        stability = self.stability
+        if stability == "auto":
+            stability = "monodromy" if all(joint.elements() is not None for joint in structure.joints) else "hill"
         curves = []
         iterations = 0
         for force, load in zip(forces, loads):
             reduced_load = load if basis_vectors is None else basis_vectors.T @ load
-            curve = self._curve(solved, basis, force, reduced_load, omega_range, basis_vectors)
+            curve = self._curve(solved, basis, force, reduced_load, omega_range, basis_vectors, stability)
             iterations += curve.iterations
             curves.append(curve)
         return ForcedResponse(method=self.name, harmonics=h, curves=tuple(curves), dof_names=structure.dof_names,
-                              orders=basis.orders.copy(), is_sine=basis.is_sine.copy(),
-                              stability_method="hill" if self.stability else None, details=details,
-                              iterations=iterations, wall_time_s=time.perf_counter() - start_time)
+                              orders=basis.orders.copy(), is_sine=basis.is_sine.copy(), stability_method=stability,
+                              details=details, iterations=iterations, wall_time_s=time.perf_counter() - start_time)
 
     # -- one curve -------------------------------------------------------------------------------
     def _curve(self, structure: Structure, basis: HarmonicBasis, force: HarmonicForce, load: np.ndarray,
-               omega_range: tuple, basis_vectors) -> ResponseCurve:
+               omega_range: tuple, basis_vectors, stability) -> ResponseCurve:
         start_time = time.perf_counter()
         lo, hi = omega_range
         width = hi - lo
@@ -183,11 +209,21 @@ class HarmonicBalance:
         guess = _embed(first.basis, basis, structure.n_dof, rough.unscale(start))
         start = continuation.newton(problem, problem.scale(guess), lo / width, self.tolerance, 30).z
         rates = []
-        operator = hill.Hill(structure.mass, structure.damping, basis) if self.stability else None
+        if stability == "hill":
+            operator = hill.Hill(structure.mass, structure.damping, basis)
+
+            def rate(z, omega, jacobian):
+                return hill.growth_rate(operator.exponents(problem.jacobian(jacobian), omega))
+        elif stability == "monodromy":
+            monodromy = floquet.Monodromy(structure, basis)
+
+            def rate(z, omega, jacobian):
+                psi = problem.unscale(z).reshape(basis.n, structure.n_dof)
+                return floquet.growth_rate(monodromy.multipliers(psi, omega), omega)
 
         def observe(z, p, jacobian):
-            if operator is not None:
-                rates.append(hill.growth_rate(operator.exponents(problem.jacobian(jacobian), p * width)))
+            if stability is not None:
+                rates.append(rate(z, p * width, jacobian))
 
         step = length / self.n_points
         branch = _continue(problem, start, lo, hi, step, self.tolerance, self.max_points, observe)
@@ -199,7 +235,7 @@ class HarmonicBalance:
             guess = z[-2] + fraction * (z[-1] - z[-2])
             solved = continuation.newton(problem, guess, edge / width, self.tolerance, 30)
             z[-1], parameter[-1] = solved.z, edge / width
-            if self.stability:
+            if stability is not None:
                 rates.pop()
                 observe(solved.z, edge / width, solved.jacobian)
         iterations += balance.evaluations
@@ -209,7 +245,7 @@ class HarmonicBalance:
             coefficients = coefficients @ basis_vectors.T  # (points, n_b, n_dof of the full model)
         first_h = np.hypot(*(coefficients[:, i] for i in basis.first)).T
         maximum = np.array([maximum_displacement(basis, c) for c in coefficients]).T
-        growth = np.array(rates) if self.stability else None
+        growth = np.array(rates) if stability is not None else None
         stable = None if growth is None else np.array([hill.is_stable(r, w) for r, w in zip(growth, omega)])
         turning = tuple(TurningPoint(omega=float(p * width), index=int(i))
                         for i, p in zip(branch.folds, branch.fold_parameters))

@@ -45,8 +45,14 @@ reversal's term is taken at the same ``exp(lambda t)`` factor as the
 current one, i.e. the slider's memory is treated as instantaneous: exact
 at ``lambda = 0`` (so the folds and the sign of a real exponent are
 right), an approximation of the growth rates elsewhere. This is the usual
-Hill treatment of friction in harmonic balance codes; the test suite
-checks its verdict on both sides of a fold against time integration.
+Hill treatment of friction in harmonic balance codes. For perturbations at
+frequencies well above the forcing the memory's phase is badly wrong:
+Hill's method then reports growing perturbations where there are none (a
+six-DOF chain with three joints, in the tests; the truss). For joints with
+force laws the exact monodromy (:mod:`jointdyn.forced.floquet`) is the
+default; Hill's method is what a joint known only by its describing
+function allows (one harmonic, where the joint has no memory to
+approximate), and it is exact for the Duffing-like test joint's folds.
 """
 
 from __future__ import annotations

@@ -48,9 +48,10 @@ class ResponseCurve:
     stable : ndarray of bool, shape (n_points,), or None
         Stability of each point (None when not computed).
     growth_rate : ndarray, shape (n_points,), or None
-        Largest real part of the Floquet exponents (1/time): perturbations
-        grow as ``exp(growth_rate t)``; the slow-flow eigenvalues for a
-        synthesis from a backbone.
+        Largest real part of the Floquet exponents, ``max ln|mu| / T``
+        (1/time): perturbations grow as ``exp(growth_rate t)``; of the
+        slow-flow eigenvalues for a synthesis from a backbone. Stable
+        where it is at most ``1e-9 omega``.
     coefficients : ndarray, shape (n_points, n_basis, n_dof), or None
         Harmonic-balance coefficients of the displacement (length) in the
         basis of :attr:`ForcedResponse.orders` / :attr:`ForcedResponse.is_sine`.
@@ -139,7 +140,9 @@ class ForcedResponse:
         The harmonic basis of :attr:`ResponseCurve.coefficients`: harmonic
         number of each function and whether it is ``sin(p theta)``.
     stability_method : str or None
-        ``"hill"`` (Hill's method on the harmonic balance,
+        ``"monodromy"`` (Floquet multipliers of the exact piecewise-linear
+        variational equation, :mod:`jointdyn.forced.floquet`), ``"hill"``
+        (Hill's method on the harmonic balance,
         :mod:`jointdyn.forced.stability`), ``"slow-flow"`` (the eigenvalues
         of the synthesis' averaged equations) or None (not computed).
     details : dict

@@ -1,0 +1,168 @@
+"""Stability of a periodic forced response: Floquet multipliers from the exact monodromy of the variational equation.
+
+A structure with Jenkins elements (Jenkins and Iwan joints) is piecewise
+linear, and so is its equation of motion linearised about a periodic
+motion. With every element's stick/slip schedule along the motion
+(:func:`~jointdyn.backbone.aft.slip_schedule`: slips start where the
+element's force reaches ``+-F``, end at reversals of its stretch), a
+perturbation ``z = (dx, dv, dy)`` (``dy`` the sliders of the elements that
+slip somewhere) obeys between two switches the constant-coefficient system::
+
+    dx' = dv
+    M dv' = -(K + sum_stuck k_e b_e b_e^T) dx - C dv + sum_stuck k_e b_e dy_e
+    dy_e' = 0 (stuck),   dy_e' = b_e . dv (slipping, dy_e = b_e . dx)
+
+and at a slip onset of element ``e`` the saltation of the switching
+surface ``k_e (b_e . x - y_e) = +-F`` resets ``dy_e := b_e . dx`` (the
+onset's shift in time absorbs the spring's perturbation; at the end of a
+slip, a reversal, the vector field is continuous and nothing jumps). The
+monodromy matrix is the product of the phases' matrix exponentials and the
+resets over one period (or the square of the half period's for a
+half-wave symmetric motion, whose schedule repeats after ``pi``); its
+eigenvalues are the Floquet multipliers ``mu``, the growth rate is
+``max ln|mu| / T``. Elements that never slip are springs ``k_e b_e b_e^T``
+here; their sliders, which the motion leaves undetermined (a neutral
+family of solutions), are not perturbed.
+
+The orbit is the harmonic balance's (truncated at ``H``); the variational
+system along it is exact, with no truncation and no approximation of the
+sliders' memory (unlike Hill's method, :mod:`jointdyn.forced.stability`).
+
+**Passivity.** ``E = 1/2 dv^T M dv + 1/2 dx^T K dx + sum_stuck 1/2 k_e
+(b_e . dx - dy_e)^2`` is non-increasing along the variational system
+(``dE/dt = -dv^T C dv`` between switches, the stuck spring's share is lost
+at a reset), so with ``K`` and ``C`` positive semi-definite every
+multiplier has ``|mu| <= 1``: the steady forced responses of a linear
+structure with Jenkins-element joints are never unstable. The test suite
+checks the computed multipliers against this bound and against finite
+differences of a time integration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+from jointdyn.backbone import aft
+from jointdyn.backbone.harmonic import HarmonicBasis
+from jointdyn.structure import Structure
+
+
+class Monodromy:
+    """The exact monodromy of one structure's variational equation (module docstring).
+
+    Parameters
+    ----------
+    structure : Structure
+        Every joint must have a force law (:meth:`~jointdyn.joints.base.Joint.elements`).
+    basis : HarmonicBasis
+        The basis of the periodic motions; odd harmonics only means
+        half-wave symmetric motions (the half period is used).
+
+    Raises
+    ------
+    TypeError
+        If a joint has no force law, naming it.
+    """
+
+    def __init__(self, structure: Structure, basis: HarmonicBasis):
+        self.structure = structure
+        self.basis = basis
+        self.n_dof = structure.n_dof
+        self.inverse_mass = np.linalg.inv(structure.mass)
+        self.laws = []
+        for joint, row in zip(structure.joints, structure.connections):
+            elements = joint.elements()
+            if elements is None:
+                raise TypeError(f"the monodromy needs force laws; joint {joint.name!r} ({type(joint).__name__}) "
+                                "has only a describing function (use Hill's method)")
+            self.laws.append((elements, row))
+
+    def multipliers(self, coefficients: np.ndarray, omega: float) -> np.ndarray:
+        """The Floquet multipliers of the motion with harmonic coefficients `coefficients` at `omega`.
+
+        Parameters
+        ----------
+        coefficients : ndarray, shape (n_b, n_dof)
+            Harmonic-balance coefficients of the displacement (length).
+        omega : float
+            Fundamental angular frequency (rad/s).
+
+        Returns
+        -------
+        ndarray of complex, shape (2 n_dof + n_slipping,)
+            Multipliers of one period, sorted by decreasing modulus.
+        """
+        n = self.n_dof
+        stiffness = np.array(self.structure.stiffness, dtype=float)
+        rows, springs, events = [], [], []
+        period = math.pi if self.basis.odd else 2.0 * math.pi
+        for elements, row in self.laws:
+            schedule = aft.slip_schedule(elements, self.basis, coefficients @ row)
+            for e in range(elements.n_elements):
+                k = float(elements.stiffness[e])
+                if not schedule.slipping[e]:
+                    stiffness += k * np.outer(row, row)
+                    continue
+                index = len(rows)
+                rows.append(row)
+                springs.append(k)
+                for onset, end in zip(schedule.onsets[e], schedule.ends[e]):
+                    events.append((onset % (2.0 * math.pi), index, True))
+                    events.append((end % (2.0 * math.pi), index, False))
+        m = len(rows)
+        links = np.array(rows).reshape(m, n)
+        springs = np.array(springs)
+        size = 2 * n + m
+        # which elements slip at phase 0: the last event of each before 2 pi (events repeat every period)
+        slipping = np.zeros(m, dtype=bool)
+        for phase, index, onset in sorted(events):
+            slipping[index] = onset
+        events = sorted(event for event in events if event[0] < period)
+        monodromy = self._reset(np.eye(size), links, np.flatnonzero(slipping))  # a slipping slider follows its stretch
+        theta = 0.0
+        for phase, index, onset in events + [(period, -1, None)]:
+            if phase > theta:
+                system = self._system(stiffness, links, springs, slipping)
+                monodromy = scipy.linalg.expm(system * ((phase - theta) / omega)) @ monodromy
+                theta = phase
+            if index < 0:
+                break
+            if onset:
+                monodromy = self._reset(monodromy, links, [index])
+            slipping[index] = onset
+        values = np.linalg.eigvals(monodromy)
+        if self.basis.odd:
+            values = values**2
+        return values[np.argsort(-np.abs(values), kind="stable")]
+
+    def _system(self, stiffness, links, springs, slipping) -> np.ndarray:
+        n, m = self.n_dof, links.shape[0]
+        stuck = ~slipping
+        total = stiffness + (links[stuck].T * springs[stuck]) @ links[stuck]
+        system = np.zeros((2 * n + m, 2 * n + m))
+        system[:n, n:2 * n] = np.eye(n)
+        system[n:2 * n, :n] = -self.inverse_mass @ total
+        system[n:2 * n, n:2 * n] = -self.inverse_mass @ self.structure.damping
+        system[n:2 * n, 2 * n:] = self.inverse_mass @ (links.T * np.where(stuck, springs, 0.0))
+        system[2 * n + np.flatnonzero(slipping), n:2 * n] = links[slipping]
+        return system
+
+    def _reset(self, matrix: np.ndarray, links, indices) -> np.ndarray:
+        """``dy_e := b_e . dx`` for the elements `indices`, applied after `matrix`."""
+        matrix = matrix.copy()
+        n = self.n_dof
+        for index in indices:
+            matrix[2 * n + index] = links[index] @ matrix[:n]
+        return matrix
+
+
+def growth_rate(multipliers: np.ndarray, omega: float) -> float:
+    """``max ln|mu| / T`` (1/time), ``T = 2 pi / omega``; ``-inf`` if every multiplier is zero."""
+    moduli = np.abs(multipliers)
+    moduli = moduli[moduli > 0.0]
+    if moduli.size == 0:
+        return -math.inf
+    return float(np.log(moduli.max()) * omega / (2.0 * math.pi))
