@@ -627,3 +627,106 @@ def test_a_model_and_the_package_face():
     assert "forced_response" in dir(jointdyn)
     hill = Hill(np.eye(1), np.zeros((1, 1)), HarmonicBasis(1, odd=True))
     assert hill.exponents(np.eye(2), 1.0).shape == (2,)
+
+
+def test_pade_exponential_against_scipy():
+    from scipy import linalg
+
+    from jointdyn.forced.floquet import expm
+
+    rng = np.random.default_rng(5)
+    for size, scale in ((1, 0.1), (3, 1.0), (7, 30.0), (20, 3000.0)):
+        matrix = rng.normal(size=(size, size)) * scale / size
+        matrix -= np.eye(size) * scale  # stable, like a damped propagator over a long phase
+        np.testing.assert_allclose(expm(matrix), linalg.expm(matrix), rtol=1e-10,
+                                   atol=1e-13 * np.abs(linalg.expm(matrix)).max())
+
+
+# -- command line and sweeps ---------------------------------------------------------------------------------------
+SDF_TOML = """name = "SDF"
+[[dof]]
+name = "x1"
+mass = 1.0
+[[spring]]
+between = ["x1", "ground"]
+stiffness = 0.5
+[[damper]]
+between = ["x1", "ground"]
+damping = 0.02
+[[joint]]
+name = "J1"
+type = "jenkins"
+between = ["x1", "ground"]
+stiffness = 0.5
+slip_force = 0.5
+"""
+
+
+def run_cli(argv, capsys):
+    from jointdyn.cli import main
+
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_frf_writes_the_issue_keys_and_a_plot(tmp_path, capsys):
+    model = tmp_path / "sdf.toml"
+    model.write_text(SDF_TOML, encoding="utf-8")  # no [initial] table
+    out_json, out_png = tmp_path / "frf.json", tmp_path / "frf.png"
+    code, out, err = run_cli(["frf", str(model), "--force", "x1=0.15", "--omega", "0.6", "1.3", "--harmonics", "3",
+                              "--json", str(out_json), "--plot", str(out_png)], capsys)
+    assert code == 0, err
+    data = json.loads(out_json.read_text(encoding="utf-8"))
+    assert list(data)[:6] == ["method", "harmonics", "force", "points", "turning_points", "wall_time_s"]
+    assert data["method"] == "hb" and data["harmonics"] == 3 and data["force"] == {"x1": 0.15}
+    assert set(data["points"][0]) == {"omega", "A1", "max", "stable"} and data["stability_method"] == "monodromy"
+    assert out_png.stat().st_size > 1000 and "peak x1" in out
+    code, out, err = run_cli(["frf", str(model), "--force", "x1=0.15", "--omega", "0.6", "1.3", "--method",
+                              "backbone", "--levels", "0.5", "1", "--json", str(out_json)], capsys)
+    assert code == 0, err
+    data = json.loads(out_json.read_text(encoding="utf-8"))
+    assert data["method"] == "backbone" and len(data["curves"]) == 2
+    assert data["curves"][1]["force"] == {"x1": 0.15}
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--force", "x9=1", "--omega", "0.5", "1.5"], "unknown DOF 'x9'"),
+    (["--force", "x1", "--omega", "0.5", "1.5"], "`--force` must be DOF=F"),
+    (["--force", "x1=nan", "--omega", "0.5", "1.5"], "`--force` must be DOF=F"),
+    (["--force", "x1=1", "--force", "x1=2", "--omega", "0.5", "1.5"], "twice"),
+    (["--force", "x1=1", "--omega", "1.5", "0.5"], "increasing"),
+    (["--force", "x1=1", "--omega", "0.5", "1.5", "--harmonics", "two"], "--harmonics"),
+    (["--force", "x1=1", "--omega", "0.5", "1.5", "--mode", "2"], "`--mode` does not apply"),
+    (["--force", "x1=1", "--omega", "0.5", "1.5", "--method", "backbone", "--harmonics", "3"], "harmonics"),
+    (["--force", "x1=1", "--omega", "0.5", "1.5", "--method", "backbone", "--stability", "hill"], "--stability"),
+    (["--force", "x1=1", "--omega", "0.5", "1.5", "--dof", "x7"], "--dof"),
+])
+def test_cli_frf_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, arguments, message):
+    model = tmp_path / "sdf.toml"
+    model.write_text(SDF_TOML, encoding="utf-8")
+    code, out, err = run_cli(["frf", str(model), *arguments], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_sweep_tabulates_the_forced_response_peak(tmp_path):
+    from jointdyn import sweep
+
+    model = examples.single_dof(0.5)
+    peak = sweep.ForcedPeak(force={"x1": 0.15}, omega=(0.5, 1.3), harmonics=1)
+    spec = sweep.SweepSpec(model=model, t_end=60.0, slip_factors=[0.5, 1.0], forced_response=peak)
+    assert {"frf_peak_amplitude.x1", "frf_peak_omega.x1"} <= set(spec.columns)
+    table = sweep.run_sweep(spec, tmp_path / "table.csv", executor="serial")
+    rows = table.records()
+    for row in rows:
+        direct = forced_response(spec.point_model(row["point"]), force={"x1": 0.15}, omega=(0.5, 1.3), harmonics=1,
+                                 method=HarmonicBalance(n_points=100)).curves[0].peak(0)
+        assert row["frf_peak_amplitude.x1"] == pytest.approx(direct[1], rel=1e-12)
+        assert row["frf_peak_omega.x1"] == pytest.approx(direct[0], rel=1e-12)
+    assert rows[0]["frf_peak_amplitude.x1"] < rows[1]["frf_peak_amplitude.x1"]  # half the normal load damps more here
+    with pytest.raises(ValueError, match="unknown DOF 'x3'"):
+        sweep.SweepSpec(model=model, slip_factors=[1.0], forced_response=sweep.ForcedPeak(force={"x3": 1.0},
+                                                                                          omega=(0.5, 1.0)))
+    with pytest.raises(ValueError, match="omega"):
+        sweep.ForcedPeak(force={"x1": 1.0}, omega=(1.0, 0.5))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import sys
 import warnings
 from pathlib import Path
@@ -34,7 +35,7 @@ CRITERIA = ("average-damping", "range", "first-swing", "friction-damping-ratio",
 #: Flags of the library options they set, for messages.
 _FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant", "route": "--route",
           "tolerance": "--tolerance", "damping": "--damping", "max_steps": "--max-steps",
-          "max_extrema": "--max-extrema"}
+          "max_extrema": "--max-extrema", "mode": "--mode", "n_points": "--points", "stability": "--stability"}
 
 #: The backbone routes (:data:`jointdyn.backbone.METHODS`, named here so that parsing needs no import).
 BACKBONE_ROUTES = ("describing-function", "epmc", "qsma")
@@ -303,6 +304,54 @@ def cmd_backbone(args) -> int:
     return 0
 
 
+def _force(items, option: str = "--force") -> dict:
+    """``["x1=0.5", "x2=-1"]`` -> ``{"x1": 0.5, "x2": -1.0}`` (each DOF once)."""
+    out = {}
+    for item in items:
+        name, sep, text = item.rpartition("=")
+        name = name.strip()
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if not sep or not name or value is None or not np.isfinite(value):
+            raise ValueError(f"`{option}` must be DOF=F with a finite number F (force), got {item!r}")
+        if name in out:
+            raise ValueError(f"`{option}` names DOF {name!r} twice")
+        out[name] = value
+    return out
+
+
+def cmd_frf(args) -> int:
+    from jointdyn import forced
+    from jointdyn.forcing import HarmonicForce
+
+    model = io.load_model(args.model, require_initial=False)
+    base = HarmonicForce(_force(args.force))
+    force = base if not args.levels else [base.scaled(level) for level in args.levels]
+    if args.stability is not None and args.method != "hb":
+        raise ValueError("`--stability` applies to `--method hb` only (a synthesis uses its slow flow)")
+    options = {"mode": args.mode, "route": args.route, "n_modes": args.n_modes, "n_points": args.points,
+               "stability": None if args.stability == "none" else args.stability}
+    method = _validate.configure(args.method, forced.METHODS, options, "forced-response", labels=_FLAGS)
+    if args.stability == "none":
+        method = dataclasses.replace(method, stability=None)
+    harmonics = None if args.harmonics is None else _harmonics(args.harmonics)
+    if harmonics == "auto":
+        raise ValueError("`--harmonics` must be an integer >= 1 for `jointdyn frf`, got 'auto'")
+    if args.dof is not None and args.dof not in model.structure.dof_names:
+        raise ValueError(f"`--dof`: unknown DOF {args.dof!r}; DOFs are {list(model.structure.dof_names)[:10]}")
+    result = forced.forced_response(model, force=force, omega=tuple(args.omega), harmonics=harmonics, method=method)
+    print(result.summary(model.name))
+    figure = None
+    if args.plot:
+        ax = result.plot(dof=args.dof)
+        ax.set_title(f"{model.name or 'model'}: {result.label}", fontsize=10)
+        figure = ax.figure
+    _write_outputs(args, result.to_dict(), figure)
+    return 0
+
+
 def cmd_fit_iwan(args) -> int:
     from jointdyn.joints import iwan
     from jointdyn.joints.loops_csv import read_loops_csv
@@ -376,8 +425,13 @@ def cmd_sweep(args) -> int:
     grids = {kind: _log_grid(option[kind], values) for kind, values in grids.items() if values is not None}
     if args.scheduler and args.workers is not None:
         raise ValueError("give `--scheduler` or `--workers`, not both")
+    if (args.frf_force is None) != (args.frf_omega is None) or (args.frf_harmonics and not args.frf_force):
+        raise ValueError("`--frf-force` and `--frf-omega` go together (and `--frf-harmonics` with them)")
+    peak = None if args.frf_force is None else sweep.ForcedPeak(
+        force=_force(args.frf_force, "--frf-force"), omega=tuple(args.frf_omega), harmonics=args.frf_harmonics or 3)
     spec = sweep.SweepSpec(model=model, t_end=args.t_end, **grids, amplitude_factors=args.amplitudes,
-                           joints=args.joints, modes=tuple(args.mode), variant=args.modal_variant, method=args.method)
+                           joints=args.joints, modes=tuple(args.mode), variant=args.modal_variant, method=args.method,
+                           forced_response=peak)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -516,6 +570,34 @@ def build_parser() -> argparse.ArgumentParser:
     outputs(p)
     p.set_defaults(run=cmd_backbone)
 
+    p = sub.add_parser("frf", help="steady-state forced response against frequency (harmonic balance or backbone)",
+                       description="Steady response to F cos(omega t) on named DOFs over LO <= omega <= HI: "
+                                   "harmonic balance with arclength continuation through folds and the stability "
+                                   "of every point, or the synthesis of one mode's resonance from its backbone. "
+                                   "The model needs no [initial] table.")
+    p.add_argument("model")
+    p.add_argument("--force", action="append", required=True, metavar="DOF=F",
+                   help="force amplitude F on DOF (repeat for several DOFs, all in phase)")
+    p.add_argument("--omega", nargs=2, type=_positive, required=True, metavar=("LO", "HI"),
+                   help="forcing frequency range (rad/s)")
+    p.add_argument("--harmonics", metavar="H", help="highest harmonic of the balance (default 7); with "
+                   "--method backbone --route epmc, the backbone's")
+    p.add_argument("--method", choices=["hb", "backbone"], default="hb")
+    p.add_argument("--levels", nargs="+", type=_positive, metavar="FACTOR",
+                   help="several force levels: factors on the --force amplitudes, one curve each")
+    p.add_argument("--stability", choices=["auto", "monodromy", "hill", "none"],
+                   help="hb: how the stability is found (default auto: the exact monodromy for joints with "
+                        "force laws, Hill's method otherwise)")
+    p.add_argument("--points", type=_positive_int, metavar="N", help="hb: points aimed at per curve (default 200)")
+    p.add_argument("--n-modes", type=_positive_int, metavar="N",
+                   help="hb: reduce to the lowest N stuck modes plus the static joint and load responses")
+    p.add_argument("--mode", type=_positive_int, help="backbone: the mode synthesised (1 = lowest, the default)")
+    p.add_argument("--route", choices=BACKBONE_ROUTES, help="backbone: how the backbone is computed "
+                   "(default: describing-function)")
+    p.add_argument("--dof", metavar="NAME", help="the DOF plotted (default: the first forced DOF)")
+    outputs(p)
+    p.set_defaults(run=cmd_frf)
+
     p = sub.add_parser("fit-iwan", help="fit a four-parameter Iwan joint to measured hysteresis loops")
     p.add_argument("loops", help="loops CSV (amplitude, displacement, force)")
     p.add_argument("--name", default="J1", help="name of the fitted joint (default J1)")
@@ -570,6 +652,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask cluster")
     p.add_argument("--workers", type=_positive_int, metavar="N", help="local processes (default: all cores; 1: in this process)")
     p.add_argument("--max-points", type=_positive_int, metavar="K", help="compute at most K missing points, then stop")
+    p.add_argument("--frf-force", action="append", metavar="DOF=F", help="also tabulate each point's forced-response "
+                   "peak under this load (repeat for several DOFs): columns frf_peak_amplitude.DOF, frf_peak_omega.DOF")
+    p.add_argument("--frf-omega", nargs=2, type=_positive, metavar=("LO", "HI"),
+                   help="frequency range of the forced response (rad/s)")
+    p.add_argument("--frf-harmonics", type=_positive_int, metavar="H", help="harmonics of the forced response (default 3)")
     p.set_defaults(run=cmd_sweep)
 
     _add_reduce_parser(sub)
@@ -590,8 +677,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="wall time and accuracy of every method, ratios measured in one run")
     p.add_argument("--out", default="jointdyn-bench", help="output folder (default: jointdyn-bench)")
     p.add_argument("--sections", nargs="+",
-                   choices=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"],
-                   default=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"])
+                   choices=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed", "frf"],
+                   default=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed", "frf"])
     p.set_defaults(run=cmd_bench)
     return parser
 

@@ -43,7 +43,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 from jointdyn.backbone import aft
 from jointdyn.backbone.harmonic import HarmonicBasis
@@ -126,7 +125,7 @@ class Monodromy:
         for phase, index, onset in events + [(period, -1, None)]:
             if phase > theta:
                 system = self._system(stiffness, links, springs, slipping)
-                monodromy = scipy.linalg.expm(system * ((phase - theta) / omega)) @ monodromy
+                monodromy = expm(system * ((phase - theta) / omega)) @ monodromy
                 theta = phase
             if index < 0:
                 break
@@ -157,6 +156,40 @@ class Monodromy:
         for index in indices:
             matrix[2 * n + index] = links[index] @ matrix[:n]
         return matrix
+
+
+#: Coefficients of the [6/6] Pade approximant of exp: ``c_k = (12 - k)! 6! / (12! k! (6 - k)!)``.
+_PADE = tuple(math.factorial(12 - k) * math.factorial(6) / (math.factorial(12) * math.factorial(k) *
+                                                              math.factorial(6 - k)) for k in range(7))
+
+
+def expm(matrix: np.ndarray) -> np.ndarray:
+    """``exp(matrix)`` by scaling and squaring with the [6/6] Pade approximant.
+
+    The matrix is scaled by ``2^-s`` to a 1-norm of at most 1/2, where the
+    approximant's relative backward error is below ``3.4e-16`` (Moler and
+    Van Loan, SIAM Review 45, 2003, Eq. 3.2 with ``q = 6``), then squared
+    ``s`` times. Plain numpy: scipy's ``expm`` of a small matrix can cost a
+    millisecond where BLAS threads compete for a loaded machine's cores, and
+    the monodromy takes several per point.
+    """
+    norm = float(np.max(np.sum(np.abs(matrix), axis=0))) if matrix.size else 0.0
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.5)))) if norm > 0.5 else 0
+    scaled = matrix / 2.0**squarings
+    identity = np.eye(matrix.shape[0])
+    power = identity
+    even = _PADE[0] * identity
+    odd = np.zeros_like(matrix)
+    for k in range(1, 7):
+        power = power @ scaled
+        if k % 2:
+            odd = odd + _PADE[k] * power
+        else:
+            even = even + _PADE[k] * power
+    result = np.linalg.solve(even - odd, even + odd)
+    for _ in range(squarings):
+        result = result @ result
+    return result
 
 
 def growth_rate(multipliers: np.ndarray, omega: float) -> float:

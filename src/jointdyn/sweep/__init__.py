@@ -37,6 +37,8 @@ single-DOF model; ``J`` a joint; ``X`` a DOF)::
     zeta_predicted.L                AA total damping ratio (c_i + cbar_e,i) / (2 omegabar_i) (-)
     zeta_measured.L                 the same measured, sigma / omega_n (-)
     b0_star.L.J                     B0* of joint J in mode L (-)
+    frf_peak_amplitude.X            with `forced_response`: peak first-harmonic amplitude of DOF X (length)
+    frf_peak_omega.X                and its forcing frequency (rad/s) (:class:`~jointdyn.sweep.spec.ForcedPeak`)
     n_events                        stick/slip events of the response
     energy_relative_residual        energy balance residual / initial energy (-)
     wall_time_response_s            wall time of the integration (s)
@@ -62,10 +64,10 @@ from jointdyn._progress import Steps
 from jointdyn.results.sweep import SweepTable
 from jointdyn.sweep.executors import check_executor, connect, results
 from jointdyn.sweep.point import evaluate_point
-from jointdyn.sweep.spec import WALL_TIME_COLUMNS, SweepSpec
+from jointdyn.sweep.spec import WALL_TIME_COLUMNS, ForcedPeak, SweepSpec
 from jointdyn.sweep.store import prepare_output, write_parquet, write_rows
 
-__all__ = ["SweepSpec", "SweepTable", "run_sweep", "evaluate_point", "WALL_TIME_COLUMNS"]
+__all__ = ["SweepSpec", "SweepTable", "run_sweep", "evaluate_point", "WALL_TIME_COLUMNS", "ForcedPeak"]
 
 
 def run_sweep(spec: SweepSpec, output, executor=None, workers: int | None = None, progress=None,

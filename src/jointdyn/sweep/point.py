@@ -95,12 +95,31 @@ def evaluate_point(spec: SweepSpec, point: int) -> dict:
                 continue
             row[f"zeta_friction_measured.{label}"] = friction_measured
             row[f"zeta_measured.{label}"] = total_measured
+    if spec.forced_response is not None:
+        _forced_peak(spec.forced_response, model, row, errors)
     for name, value in row.items():
         if isinstance(value, (float, np.floating)) and not math.isfinite(value):
             row[name] = None
             errors.append(f"{name} is {float(value)!r}")
     row["error"] = "; ".join(errors)
     return _normalized(row, spec.columns)
+
+
+def _forced_peak(peak, model, row: dict, errors: list) -> None:
+    """The ``frf_peak_*`` cells of `row` (:class:`~jointdyn.sweep.spec.ForcedPeak`); a failure goes to `errors`."""
+    from jointdyn.forced import HarmonicBalance, forced_response
+
+    try:
+        result = forced_response(model, force=peak.force, omega=peak.omega, harmonics=peak.harmonics,
+                                 method=HarmonicBalance(n_points=peak.n_points))
+    except (ValueError, ArithmeticError, RuntimeError) as error:
+        errors.append(f"forced response: {_one_line(error)}")
+        return
+    curve = result.curves[0]
+    for dof in peak.dofs:
+        omega, amplitude, _ = curve.peak(result.dof_index(dof))
+        row[f"frf_peak_amplitude.{dof}"] = amplitude
+        row[f"frf_peak_omega.{dof}"] = omega
 
 
 def _normalized(row: dict, columns: tuple) -> dict:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, fields, is_dataclass, replace
 
 import numpy as np
@@ -42,6 +43,68 @@ def _grid(name: str, values) -> np.ndarray:
     if len(np.unique(grid)) != grid.size:
         raise ValueError(f"`{name}` must not repeat a value, got {grid.tolist()}")
     return grid
+
+
+@dataclass(frozen=True)
+class ForcedPeak:
+    """The forced-response columns of a sweep: each point's resonance peak under one load.
+
+    Parameters
+    ----------
+    force : HarmonicForce or mapping
+        The load ``F cos(omega t)`` (:class:`~jointdyn.forcing.HarmonicForce`,
+        or its ``{DOF name: amplitude}``; force).
+    omega : (float, float)
+        Frequency range searched (rad/s), ``0 < lo < hi``.
+    harmonics : int
+        Highest harmonic of the balance, >= 1.
+    dofs : sequence of str or None
+        DOFs whose peak is tabulated; None: the forced ones.
+    n_points : int
+        Points aimed at per curve (:class:`~jointdyn.forced.HarmonicBalance`), >= 10.
+
+    Notes
+    -----
+    Columns ``frf_peak_amplitude.X`` (the largest first-harmonic amplitude
+    of DOF ``X`` over the stable points of the curve, length) and
+    ``frf_peak_omega.X`` (its frequency, rad/s), from
+    :func:`jointdyn.forced.forced_response` with
+    :meth:`~jointdyn.results.forced.ResponseCurve.peak`. They depend on the
+    slip forces only, not on the release.
+    """
+
+    force: object
+    omega: tuple
+    harmonics: int = 3
+    dofs: tuple | None = None
+    n_points: int = 100
+
+    def __post_init__(self):
+        from jointdyn.forcing import as_harmonic_force
+
+        force = as_harmonic_force("force", self.force)
+        if not force.named:
+            raise ValueError("`force` of a sweep's forced-response columns must name its DOFs ({DOF: amplitude})")
+        object.__setattr__(self, "force", force.with_omega(None))
+        try:
+            lo, hi = self.omega
+        except (TypeError, ValueError):
+            raise TypeError(f"`omega` must be a pair (lo, hi) of angular frequencies, got {self.omega!r}") from None
+        lo, hi = _validate.positive("omega[0]", lo), _validate.positive("omega[1]", hi)
+        if hi <= lo:
+            raise ValueError(f"`omega` must be increasing (lo < hi), got ({lo}, {hi})")
+        object.__setattr__(self, "omega", (lo, hi))
+        _validate.integer("harmonics", self.harmonics, 1)
+        _validate.integer("n_points", self.n_points, 10)
+        dofs = tuple(self.force.amplitudes) if self.dofs is None else (
+            (self.dofs,) if isinstance(self.dofs, str) else tuple(self.dofs))
+        if not dofs or not all(isinstance(name, str) for name in dofs):
+            raise TypeError(f"`dofs` must be DOF names, got {self.dofs!r}")
+        object.__setattr__(self, "dofs", dofs)
+
+    @property
+    def columns(self) -> tuple:
+        return tuple(f"frf_peak_{quantity}.{dof}" for dof in self.dofs for quantity in ("amplitude", "omega"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,6 +157,9 @@ class SweepSpec:
         Integrator: a name of :data:`jointdyn.simulate.METHODS` (``"exact"``,
         ``"rk4"``) or a configured ``Exact(...)`` / ``RK4(dt=...)``. Stored
         as the object.
+    forced_response : ForcedPeak or None
+        Also tabulate each point's forced-response peak (:class:`ForcedPeak`),
+        so that the normal load can be chosen for forced response.
 
     Raises
     ------
@@ -118,6 +184,7 @@ class SweepSpec:
     modes: tuple = (1,)
     variant: object = "physical"
     method: object = "exact"
+    forced_response: ForcedPeak | None = None
 
     def __post_init__(self):
         if not isinstance(self.model, Model):
@@ -198,6 +265,12 @@ class SweepSpec:
         if len(set(modes)) != len(modes):
             raise ValueError(f"`modes` must not repeat a mode, got {list(modes)}")
         set_(self, "modes", tuple(int(mode) for mode in modes))
+        if self.forced_response is not None:
+            if not isinstance(self.forced_response, ForcedPeak):
+                raise TypeError(f"`forced_response` must be a ForcedPeak, got {type(self.forced_response).__name__}")
+            for name in (*self.forced_response.force.amplitudes, *self.forced_response.dofs):
+                if name not in structure.dof_names:
+                    raise ValueError(f"`forced_response`: unknown DOF {name!r}; DOFs are {list(structure.dof_names)}")
 
     # -- the grid ------------------------------------------------------------
     @property
@@ -238,6 +311,8 @@ class SweepSpec:
             columns += [f"{quantity}.{label}" for quantity in
                         ("zeta_friction_predicted", "zeta_friction_measured", "zeta_predicted", "zeta_measured")]
             columns += [f"b0_star.{label}.{joint.name}" for joint in structure.joints]
+        if self.forced_response is not None:
+            columns += self.forced_response.columns
         columns += ["n_events", "energy_relative_residual", *WALL_TIME_COLUMNS, "error"]
         return tuple(columns)
 
@@ -330,7 +405,7 @@ def _plain(value):
         return value
     if isinstance(value, (tuple, list)):
         return [_plain(x) for x in value]
-    if isinstance(value, dict):
+    if isinstance(value, Mapping):
         return {str(key): _plain(x) for key, x in value.items()}
     raise TypeError(f"cannot fingerprint a {type(value).__name__} in the sweep spec")
 
