@@ -730,3 +730,18 @@ def test_sweep_tabulates_the_forced_response_peak(tmp_path):
                                                                                           omega=(0.5, 1.0)))
     with pytest.raises(ValueError, match="omega"):
         sweep.ForcedPeak(force={"x1": 1.0}, omega=(1.0, 0.5))
+
+
+def test_bench_knows_the_frf_section_and_its_reference():
+    from jointdyn import benchmark_frf
+    from jointdyn.cli import build_parser
+
+    assert build_parser().parse_args(["bench", "--sections", "frf"]).sections == ["frf"]
+    assert "frf" in build_parser().parse_args(["bench"]).sections
+    # the bench's time-integration reference is the test's, written apart: they agree
+    structure = examples.single_dof(0.5, damping=0.05).structure
+    first, third = benchmark_frf.steady_state_reference(structure, np.array([0.15]), 0.95, transient_periods=60,
+                                                        periods=4)
+    np.testing.assert_allclose(first, jenkins_steady_state(structure, np.array([0.15]), 0.95, transient_periods=60,
+                                                           periods=4), rtol=1e-8)
+    assert 0.0 < third[0] < 0.1 * first[0]

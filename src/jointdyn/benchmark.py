@@ -370,7 +370,7 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     return rows, data
 
 
-def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"),
+def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed", "frf"),
         progress=False) -> Path:
     """Run the chosen benchmark sections, print the table and write ``benchmark.md`` into `out`."""
     import platform
@@ -380,11 +380,11 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    from jointdyn import benchmark_backbone, benchmark_speed
+    from jointdyn import benchmark_backbone, benchmark_frf, benchmark_speed
 
     counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3, "agreement": len(AGREEMENT_CASES),
               "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES), "backbone": benchmark_backbone.N_STEPS,
-              "speed": sum(steps for _, steps in benchmark_speed.PARTS)}
+              "speed": sum(steps for _, steps in benchmark_speed.PARTS), "frf": benchmark_frf.N_STEPS}
     rows = []
     with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=None if progress else True,
               file=sys.stderr, leave=False) as bar:
@@ -394,7 +394,8 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
                    "agreement": lambda: agreement_rows(progress=bar.update),
                    "scaling": lambda: scaling_rows(out, progress=bar.update)[0],
                    "backbone": lambda: benchmark_backbone.backbone_rows(progress=bar.update),
-                   "speed": lambda: benchmark_speed.speed_rows(progress=bar.update)}
+                   "speed": lambda: benchmark_speed.speed_rows(progress=bar.update),
+                   "frf": lambda: benchmark_frf.frf_rows(progress=bar.update)}
         for section in sections:
             new_rows = runners[section]()
             rows += new_rows

@@ -300,7 +300,9 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
     -----
     With ``w = (z, p)`` and the unit tangent ``t`` (weighted norm, the
     orientation kept from one point to the next), the predictor is
-    ``w + h t`` and the corrector solves ``R(w) = 0``,
+    ``w + h t + h^2 a / 2``, ``a`` the curvature of the parabola through the
+    last point with the tangent at the new one (second order; ``a = 0``
+    after a failed step or a corner), and the corrector solves ``R(w) = 0``,
     ``(t * weights^2) . (w - w_pred) = 0`` by Newton's method; folds in
     ``p`` need no special treatment. The tangent at a new point is the null
     vector of ``[dR/dz, dR/dp]`` from the corrector's last Jacobian.
@@ -321,8 +323,11 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
     h = step
     end = "max_points"
     corners = 0
+    curvature = None  # d^2 w / ds^2 from the last two points, for the predictor
     while len(points) < max_points:
         predicted = w + h * tangent
+        if curvature is not None:
+            predicted = predicted + 0.5 * h * h * curvature
         normal = tangent * weights**2
         converged, trial, values, evaluations, iteration = _correct(fun, predicted, normal, normal @ predicted,
                                                                     tolerance, max_iterations, weights, scaled)
@@ -335,6 +340,7 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
             corners += converged
         if not converged:
             h *= 0.5
+            curvature = None
             if h < min_step:
                 raise ContinuationError(f"arclength continuation failed at parameter {w[-1]:.6g} with the "
                                         f"smallest step {min_step:.3g}")
@@ -347,8 +353,12 @@ def arclength(fun, z0, p0: float, p_end: float, step: float, weights=None, min_s
         if iteration == max_iterations:  # past a corner: orient the tangent away from the last point
             new_tangent = new_tangent if new_tangent @ ((trial - w) * weights**2) >= 0.0 else -new_tangent
             h = min(h, step)
+        length = float(np.linalg.norm((trial - w) * weights))
+        # the parabola through w with the new point's tangent: w = trial - t s + a s^2 / 2 at s = length
+        curvature = (2.0 * (w - trial + new_tangent * length) / length**2 if length > 0.0 and
+                     iteration < max_iterations else None)
         tangent = new_tangent
-        lengths.append(float(np.linalg.norm((trial - w) * weights)))
+        lengths.append(length)
         w = trial
         points.append(w[:-1].copy())
         params.append(w[-1])
@@ -389,8 +399,11 @@ def _correct(fun, trial, normal, value, tolerance, max_iterations, weights, scal
         residual, jacobian, d_parameter = values
         if not np.all(np.isfinite(residual)):
             break
-        system = np.vstack([np.column_stack([jacobian, d_parameter]), normal])
-        rhs = np.r_[residual, normal @ trial - value]
+        system = np.empty((trial.size, trial.size))
+        system[:-1, :-1] = jacobian
+        system[:-1, -1] = d_parameter
+        system[-1] = normal
+        rhs = np.append(residual, normal @ trial - value)
         try:
             correction = np.linalg.solve(system, rhs)
         except np.linalg.LinAlgError:
@@ -408,7 +421,7 @@ def _correct(fun, trial, normal, value, tolerance, max_iterations, weights, scal
             candidate = trial - factor * correction
             values = fun(candidate[:-1], candidate[-1])
             evaluations += 1
-            reduced = np.linalg.norm(np.r_[values[0], normal @ candidate - value])
+            reduced = np.linalg.norm(np.append(values[0], normal @ candidate - value))
             if (np.isfinite(reduced) and reduced < norm) or backtrack == MAX_BACKTRACKS:
                 break
             factor *= 0.5

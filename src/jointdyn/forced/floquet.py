@@ -122,10 +122,13 @@ class Monodromy:
         events = sorted(event for event in events if event[0] < period)
         monodromy = self._reset(np.eye(size), links, np.flatnonzero(slipping))  # a slipping slider follows its stretch
         theta = 0.0
+        systems = {}  # by slip pattern
         for phase, index, onset in events + [(period, -1, None)]:
             if phase > theta:
-                system = self._system(stiffness, links, springs, slipping)
-                monodromy = expm(system * ((phase - theta) / omega)) @ monodromy
+                pattern = slipping.tobytes()
+                if pattern not in systems:
+                    systems[pattern] = self._system(stiffness, links, springs, slipping)
+                monodromy = expm(systems[pattern] * ((phase - theta) / omega)) @ monodromy
                 theta = phase
             if index < 0:
                 break

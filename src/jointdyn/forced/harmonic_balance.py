@@ -244,7 +244,7 @@ class HarmonicBalance:
         if basis_vectors is not None:
             coefficients = coefficients @ basis_vectors.T  # (points, n_b, n_dof of the full model)
         first_h = np.hypot(*(coefficients[:, i] for i in basis.first)).T
-        maximum = np.array([maximum_displacement(basis, c) for c in coefficients]).T
+        maximum = maximum_displacement(basis, coefficients).T
         growth = np.array(rates) if stability is not None else None
         stable = None if growth is None else np.array([hill.is_stable(r, w) for r, w in zip(growth, omega)])
         turning = tuple(TurningPoint(omega=float(p * width), index=int(i))
@@ -357,23 +357,23 @@ def first_harmonic_amplitude(basis: HarmonicBasis, psi: np.ndarray) -> np.ndarra
 
 
 def maximum_displacement(basis: HarmonicBasis, coefficients: np.ndarray) -> np.ndarray:
-    """``max_theta |x_d(theta)|`` per DOF of `coefficients` (shape (n_b, n_dof)), length.
+    """``max_theta |x_d(theta)|`` per point and DOF of `coefficients` (shape (n_points, n_b, n_dof)), length.
 
     Sampled at :data:`MAXIMUM_SAMPLES` ``(2H + 1)`` (at least 128) phases,
     then two Newton steps on ``x_d'(theta) = 0`` from the largest sample
     (kept only if they do not lower it): round-off accurate for a smooth
-    extremum.
+    extremum. Returns shape (n_points, n_dof).
     """
     count = max(128, MAXIMUM_SAMPLES * (2 * basis.harmonics + 1))
     values = basis.values(2.0 * np.pi * np.arange(count) / count)
-    magnitude = np.abs(values @ coefficients)  # (count, n_dof)
-    best = np.max(magnitude, axis=0)
-    theta = 2.0 * np.pi * np.argmax(magnitude, axis=0) / count
+    magnitude = np.abs(np.einsum("ki,pid->pkd", values, coefficients))  # (points, count, n_dof)
+    best = np.max(magnitude, axis=1)
+    theta = 2.0 * np.pi * np.argmax(magnitude, axis=1) / count  # (points, n_dof)
     for _ in range(2):
-        slope = np.einsum("di,id->d", basis.derivatives(theta), coefficients)
-        curvature = np.einsum("di,id->d", basis.second_derivatives(theta), coefficients)
+        slope = np.einsum("pdi,pid->pd", basis.derivatives(theta), coefficients)
+        curvature = np.einsum("pdi,pid->pd", basis.second_derivatives(theta), coefficients)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(curvature != 0.0, slope / curvature, 0.0)
         theta = theta - np.clip(step, -np.pi / count, np.pi / count)
-    refined = np.abs(np.einsum("di,id->d", basis.values(theta), coefficients))
+    refined = np.abs(np.einsum("pdi,pid->pd", basis.values(theta), coefficients))
     return np.maximum(best, refined)

@@ -11,6 +11,8 @@ the JSON-ready form the command line writes.
   methods), :class:`LinearizedSystem`, :class:`LinearizedMode`;
 - :mod:`~jointdyn.results.backbone`: :class:`Backbone` (frequency and
   damping against amplitude);
+- :mod:`~jointdyn.results.forced`: :class:`ForcedResponse` (steady forced
+  response against frequency, one curve per force level);
 - :mod:`~jointdyn.results.optimum`: :class:`Optimum`, :class:`Verification`,
   :class:`JointRanking` (design);
 - :mod:`~jointdyn.results.comparison`: :class:`Comparison`, :class:`MethodError`;
@@ -25,12 +27,14 @@ and JSON alike (:func:`mode_label`).
 from jointdyn.results.backbone import Backbone
 from jointdyn.results.comparison import Comparison, MethodError
 from jointdyn.results.estimate import DecayEstimate, LinearizedMode, LinearizedSystem
+from jointdyn.results.forced import ForcedResponse
 from jointdyn.results.optimum import JointRanking, Optimum, Verification
 from jointdyn.results.response import EnergyAccount, Extrema, JointEvent, TimeResponse, mode_label, per_dof
 from jointdyn.results.sweep import SweepTable
 
 __all__ = [
-    "Backbone", "Comparison", "DecayEstimate", "EnergyAccount", "Extrema", "JointEvent", "JointRanking", "LinearizedMode",
+    "Backbone", "Comparison", "DecayEstimate", "EnergyAccount", "Extrema", "ForcedResponse", "JointEvent", "JointRanking",
+    "LinearizedMode",
     "LinearizedSystem", "MethodError", "Optimum", "SweepTable", "TimeResponse", "Verification", "mode_label",
     "per_dof",
 ]
