@@ -518,6 +518,11 @@ def test_several_force_levels_results_json_and_plot(tmp_path):
 
     figures.save(ax.figure, tmp_path / "frf.png")
     assert (tmp_path / "frf.png").stat().st_size > 1000
+    from jointdyn.plot.forced import plot_forced_responses
+
+    synthesis = forced_response(model, force=forces, omega=(0.5, 1.5), method="backbone")
+    ax = plot_forced_responses([result, synthesis], dof="x1", title="hb and backbone")
+    assert len(ax.get_legend().get_texts()) == 4
 
 
 # -- synthesis from a backbone -------------------------------------------------------------------------------
@@ -616,6 +621,9 @@ def test_bad_input_is_refused_naming_the_argument():
         forced_response(model, force={"x1": 1.0}, omega=(0.5, 1.5), method=BackboneSynthesis(mode=2))
     with pytest.raises(ValueError, match="harmonics"):
         forced_response(model, force={"x1": 1.0}, omega=(0.5, 1.5), harmonics=3, method="backbone")
+    undamped = Structure(np.eye(1), np.array([[1.0]]), np.zeros((1, 1)))  # a resonance without damping
+    with pytest.raises(RuntimeError, match="did not reach the end of the range.*undamped resonance"):
+        forced_response(undamped, force={"x1": 1.0}, omega=(0.5, 1.5), method=HarmonicBalance(max_points=200))
 
 
 def test_a_model_and_the_package_face():

@@ -207,7 +207,10 @@ class HarmonicBalance:
         balance = Balance(structure, basis, load, self.aft, self.n_samples)
         problem = _Scaled(balance, scale, width, stiffness_scale)
         guess = _embed(first.basis, basis, structure.n_dof, rough.unscale(start))
-        start = continuation.newton(problem, problem.scale(guess), lo / width, self.tolerance, 30).z
+        try:
+            start = continuation.newton(problem, problem.scale(guess), lo / width, self.tolerance, 30).z
+        except continuation.ContinuationError:
+            start = _start(balance, stuck, lo, problem, self.tolerance)
         rates = []
         if stability == "hill":
             operator = hill.Hill(structure.mass, structure.damping, basis)
@@ -233,7 +236,11 @@ class HarmonicBalance:
         if branch.end in ("end", "start") and parameter[-1] != edge / width:
             fraction = (edge / width - parameter[-2]) / (parameter[-1] - parameter[-2])
             guess = z[-2] + fraction * (z[-1] - z[-2])
-            solved = continuation.newton(problem, guess, edge / width, self.tolerance, 30)
+            try:
+                solved = continuation.newton(problem, guess, edge / width, self.tolerance, 30)
+            except continuation.ContinuationError as error:
+                raise ForcedResponseError(f"no steady response found at the end of the range, omega = {edge:.6g} "
+                                          f"rad/s: {error}") from None
             z[-1], parameter[-1] = solved.z, edge / width
             if stability is not None:
                 rates.pop()
@@ -326,15 +333,23 @@ def _start(balance: Balance, stiffness, omega: float, problem: _Scaled, toleranc
 def _continue(problem, start, lo, hi, step, tolerance, max_points, observe=None):
     width = problem.width
     try:
-        return continuation.arclength(problem, start, lo / width, hi / width, step, min_step=step * 1e-6,
-                                      max_step=step, max_points=max_points, tolerance=tolerance,
-                                      target_iterations=4, observe=observe)
+        branch = continuation.arclength(problem, start, lo / width, hi / width, step, min_step=step * 1e-6,
+                                        max_step=step, max_points=max_points, tolerance=tolerance,
+                                        target_iterations=4, observe=observe)
     except continuation.ContinuationError as error:
         exceeded = problem.balance.range_exceeded
         hint = (f"; the response reaches stretch amplitudes beyond {exceeded[1]:.6g}, the top of joint "
                 f"{exceeded[0]!r}'s known range (a smaller force, or loops at larger amplitudes)" if exceeded
                 else "; more `n_points` or fewer harmonics may pass")
         raise ForcedResponseError(f"the frequency response could not be continued: {error}{hint}") from None
+    if branch.end == "max_points":
+        last = float(branch.parameter[-1] * width)
+        amplitude = float(np.max(np.abs(problem.unscale(branch.z[-1]))))
+        raise ForcedResponseError(f"the frequency response did not reach the end of the range in {max_points} points: "
+                                  f"it stopped at omega = {last:.6g} rad/s with coefficients up to {amplitude:.3g}; "
+                                  f"an undamped resonance there grows without bound (add damping, or a narrower "
+                                  f"`omega` range)")
+    return branch
 
 
 def _embed(source: HarmonicBasis, target: HarmonicBasis, n_dof: int, psi: np.ndarray) -> np.ndarray:
