@@ -30,6 +30,7 @@ from jointdyn.joints.base import Joint
 from jointdyn.joints.iwan import IwanJoint
 from jointdyn.joints.jenkins import JenkinsJoint
 from jointdyn.joints.measured import MeasuredJoint, jenkins_loops
+from jointdyn.simulate import simulate
 from jointdyn.structure import Model, Structure
 
 
@@ -468,6 +469,37 @@ def test_harmonic_balance_agrees_with_time_integration_at_steady_state():
             assert curve.stable[index]  # the integration settled on it from rest
 
 
+def test_the_exact_integrator_at_steady_state_reproduces_the_balance():
+    """Item 5's check: ``simulate(..., force=...)`` from rest to steady state against H = 7, first harmonic and peak.
+
+    Measured (120 periods; the last 4 averaged): stuck points agree to 1e-9 (both exact for a linear motion),
+    slipping points to 1.1e-5 and 1.4e-5 in A1 (the balance's truncation at H = 7); the tolerance is 1e-4,
+    fifty times tighter than the issue's 0.5 %. The energy account of each run closes to round-off.
+    """
+    structure = examples.single_dof(0.5, damping=0.05).structure
+    force = {"x1": 0.15}
+    curve = forced_response(structure, force=force, omega=(0.6, 1.2), harmonics=7).curves[0]
+    errors = {}
+    for target in (0.75, 0.93, 1.0):
+        index = int(np.argmin(np.abs(curve.omega - target)))
+        omega = float(curve.omega[index])
+        period = 2.0 * math.pi / omega
+        t_end = 120 * period
+        result = simulate(Model(structure, [0.0]), t_end=t_end, force=HarmonicForce(force, omega=omega),
+                          output_times=np.linspace(t_end - 4 * period, t_end, 4 * 256 + 1))
+        steady = result.steady_state(periods=4)
+        errors[target] = (steady["A1"]["x1"] / curve.first_harmonic[0, index] - 1,
+                          steady["max"]["x1"] / curve.maximum[0, index] - 1)
+        assert abs(result.energy.relative_residual) < 1e-12
+        if target == 0.75:
+            assert result.n_events == 0  # stuck throughout: both are the linear response
+        else:
+            assert result.n_events > 100
+    assert max(abs(a) for a, _ in errors.values()) < 1e-4, errors
+    assert max(abs(m) for _, m in errors.values()) < 1e-4, errors
+    assert abs(errors[0.75][0]) < 1e-8, errors
+
+
 # -- Iwan joints, the reduction, several force levels --------------------------------------------------------
 def test_iwan_joint_in_the_balance():
     iwan = IwanJoint("I", 1.0, 0.5, -0.5, 0.2)
@@ -718,6 +750,41 @@ def test_cli_frf_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, argumen
     assert len(err.strip().splitlines()) == 1 and message in err
 
 
+def test_cli_simulate_with_a_harmonic_load(tmp_path, capsys):
+    """``simulate --force DOF=F --omega W``: stuck throughout, the late extrema are the linear FRF amplitude."""
+    model = tmp_path / "sdf.toml"
+    model.write_text(SDF_TOML, encoding="utf-8")  # no [initial] table: released from rest
+    out_json, out_csv = tmp_path / "forced.json", tmp_path / "history.csv"
+    code, out, err = run_cli(["simulate", str(model), "--force", "x1=0.15", "--omega", "0.75", "--t-end", "2500",
+                              "--json", str(out_json)], capsys)
+    assert code == 0, err
+    data = json.loads(out_json.read_text(encoding="utf-8"))
+    assert data["force"] == {"x1": 0.15} and data["omega"] == 0.75 and data["n_events"] == 0
+    expected = 0.15 / abs(1.0 - 0.75**2 + 0.02j * 0.75)  # stuck: k + k_d = 1, m = 1; joint force 0.17 < 0.5
+    assert abs(data["extrema"]["x1"][-1][1]) == pytest.approx(expected, rel=1e-6)  # transient exp(-0.01 t)
+    energy = data["energy"]
+    assert energy["work"] > 0 and abs(energy["residual"]) < 1e-10 * energy["work"]
+    code, out, err = run_cli(["simulate", str(model), "--force", "x1=0.6", "--omega", "0.9", "--t-end", "50",
+                              "--method", "rk4", "--history", str(out_csv), "--sample-dt", "0.5"], capsys)
+    assert code == 0, err
+    assert out_csv.read_text(encoding="utf-8").count("\n") > 100
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--force", "x1=1"], "`--force DOF=F` and `--omega W` go together"),
+    (["--omega", "1"], "`--force DOF=F` and `--omega W` go together"),
+    (["--force", "x9=1", "--omega", "1"], "unknown DOF 'x9'"),
+    (["--force", "x1=one", "--omega", "1"], "`--force` must be DOF=F"),
+    (["--force", "x1=1", "--omega", "-1"], "--omega"),
+])
+def test_cli_simulate_bad_load_is_one_line_and_exit_code_2(tmp_path, capsys, arguments, message):
+    model = tmp_path / "sdf.toml"
+    model.write_text(SDF_TOML, encoding="utf-8")
+    code, out, err = run_cli(["simulate", str(model), "--t-end", "5", *arguments], capsys)
+    assert code == 2
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+
+
 def test_sweep_tabulates_the_forced_response_peak(tmp_path):
     from jointdyn import sweep
 
@@ -753,3 +820,6 @@ def test_bench_knows_the_frf_section_and_its_reference():
     np.testing.assert_allclose(first, jenkins_steady_state(structure, np.array([0.15]), 0.95, transient_periods=60,
                                                            periods=4), rtol=1e-8)
     assert 0.0 < third[0] < 0.1 * first[0]
+    # and the package's exact integrator under the same load, over the same window (periods 60 to 64)
+    exact_first, _ = benchmark_frf.exact_steady_state(structure, {"x1": 0.15}, 0.95, periods=64)
+    np.testing.assert_allclose(exact_first, first, rtol=1e-7)

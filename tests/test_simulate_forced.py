@@ -78,29 +78,32 @@ def test_linear_limits_equal_the_matrix_exponential(method, slip_force, joint_st
     structure = sdof(slip_force)
     omega, amplitude = 1.1, 0.2
     times = np.linspace(0.0, 30.0, 301)
+    if method == "stuck-modal" and slip_force < 1:
+        method = StuckModal(dt=0.05)  # slipping steps are single steps: a coarser step than the default
     result = simulate(Model(structure, [0.0]), t_end=30.0, method=method, output_times=times,
                       force=HarmonicForce({"x1": amplitude}, omega=omega))
     reference = linear_forced(1.0, 1.0 + joint_stiffness, 0.3, [amplitude], omega, [0.0], times)
     # stuck: round-off for exact and stuck-modal (4e-14 measured), RK4 at its default step 2e-8; free: the
     # residual friction force 1e-7 itself moves the motion by 3.5e-7 from the linear one (all three methods)
-    tolerance = {"exact": 1e-6 if slip_force < 1 else 1e-12, "stuck-modal": 1e-6 if slip_force < 1 else 1e-12,
-                 "rk4": 1e-6}[method]
+    tolerance = 1e-6 if slip_force < 1 or method == "rk4" else 1e-12
     assert np.max(np.abs(result.displacement - reference)) < tolerance
     assert result.energy.work is not None and result.force.omega == omega
+    assert abs(result.energy.relative_residual) < 1e-6
 
 
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("slip_force, joint_stiffness", [(1e6, 0.5), (1e-7, 0.0)], ids=["stuck", "free"])
 def test_steady_amplitude_is_the_linear_frf(method, slip_force, joint_stiffness):
-    omega, amplitude, damping = 1.3, 0.2, 0.3
+    omega, amplitude, damping = 1.3, 0.2, 0.6
     period = 2.0 * math.pi / omega
-    t_end = 40 * period  # the transient decays as exp(-0.15 t): below 1e-16 of itself
+    t_end = 20 * period  # the transient decays as exp(-0.3 t): below 1e-12 of itself
     if method == "stuck-modal" and slip_force < 1:
-        t_end = 30 * period  # slipping steps are single steps here
+        method = StuckModal(dt=0.05)  # slipping steps are single steps: a coarser step than the default 1/200 period
     times = np.linspace(t_end - 2 * period, t_end, 801)
     result = simulate(Model(sdof(slip_force, damping), [0.0]), t_end=t_end, method=method, output_times=times,
                       force=HarmonicForce({"x1": amplitude}, omega=omega))
     expected = amplitude / abs(1.0 + joint_stiffness - omega**2 + 1j * damping * omega)
+    # free: the residual friction force 1e-7 lowers the amplitude by 4.8e-7 (all three methods)
     assert first_harmonic(times, result.displacement[0], omega) == pytest.approx(expected, rel=2e-6)
     steady = result.steady_state()
     assert steady["A1"]["x1"] == pytest.approx(expected, rel=2e-6)

@@ -7,7 +7,9 @@ independent references: the single-DOF describing-function equation solved
 by bracketing, the two-DOF describing-function fixed point, and an
 event-driven time integration with ``scipy.integrate.solve_ivp``
 (:func:`steady_state_reference`, written apart from the package's
-integrators) run to steady state.
+integrators) run to steady state; and the package's exact integrator under
+the same load (:func:`exact_steady_state`, item 5 of the forced-response
+issue).
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ from jointdyn.backbone import backbone
 from jointdyn.benchmark import Row
 from jointdyn.benchmark_backbone import timed
 from jointdyn.forced import BackboneSynthesis, HarmonicBalance, forced_response
+from jointdyn.forcing import HarmonicForce
+from jointdyn.simulate import simulate
+from jointdyn.structure import Model
 
 #: Progress steps of :func:`frf_rows`.
 N_STEPS = 8
@@ -94,6 +99,27 @@ def steady_state_reference(structure, load, omega, transient_periods=150, period
             start = y[2 * n:].copy()
     q = (y[2 * n:] - start).reshape(4, n) * (2.0 / (t_stop - t_start))
     return np.hypot(q[0], q[1]), np.hypot(q[2], q[3])
+
+
+#: Load periods of the exact integration from rest in the steady-state rows (the last four averaged).
+EXACT_PERIODS = 200
+
+
+def exact_steady_state(structure, force, omega, periods=EXACT_PERIODS):
+    """``(A1, max |x|)`` per DOF at steady state by the package's exact integrator (``simulate(force=...)``).
+
+    From rest, `periods` load periods; the first harmonic and the peak over
+    the last four (:meth:`~jointdyn.results.TimeResponse.steady_state`, 256
+    samples per period).
+    """
+    period = 2 * np.pi / omega
+    t_end = periods * period
+    result = simulate(Model(structure, np.zeros(structure.n_dof)), t_end=t_end,
+                      force=HarmonicForce(force, omega=omega),
+                      output_times=np.linspace(t_end - 4 * period, t_end, 4 * 256 + 1))
+    steady = result.steady_state(periods=4)
+    return (np.array([steady["A1"][d] for d in structure.dof_names]),
+            np.array([steady["max"][d] for d in structure.dof_names]))
 
 
 def describing_function_error(model, curve, damping) -> float:
@@ -222,14 +248,23 @@ def frf_rows(progress=None) -> list[Row]:
     for label, system, force, omega_range, targets in cases:
         curve = forced_response(system, force=force, omega=omega_range, harmonics=7).curves[0]
         load = curve.force.vector(system.dof_names)
-        errors = []
+        errors, exact_errors, peak_errors, walls = [], [], [], []
         for target in targets:
             index = int(np.argmin(np.abs(curve.omega - target)))
-            first, _ = steady_state_reference(system, load, float(curve.omega[index]))
+            omega = float(curve.omega[index])
+            first, _ = steady_state_reference(system, load, omega)
             errors.append(float(np.max(np.abs(curve.first_harmonic[:, index] / first - 1))))
+            wall_e, _, steady = timed(lambda: exact_steady_state(system, force, omega), repeat=1)
+            walls.append(wall_e)
+            exact_errors.append(float(np.max(np.abs(curve.first_harmonic[:, index] / steady[0] - 1))))
+            peak_errors.append(float(np.max(np.abs(curve.maximum[:, index] / steady[1] - 1))))
         rows.append(Row(label, "hb H=7 vs event-driven solve_ivp at steady state", float("nan"),
                         "A1 rel diff " + ", ".join(f"{e:.1e} at {t:g}" for e, t in zip(errors, targets)), "",
                         "<= 0.5 %", "yes" if max(errors) <= 5e-3 else "no"))
+        rows.append(Row(label, f"hb H=7 vs exact integrator, {EXACT_PERIODS} periods from rest", sum(walls),
+                        "A1 rel diff " + ", ".join(f"{e:.1e} at {t:g}" for e, t in zip(exact_errors, targets))
+                        + "; max|x| " + ", ".join(f"{e:.1e}" for e in peak_errors),
+                        "wall: the three exact runs", "<= 0.5 %", "yes" if max(exact_errors) <= 5e-3 else "no"))
     step()
     # superharmonic resonance
     model = examples.single_dof(0.5, damping=0.01)

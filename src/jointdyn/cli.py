@@ -168,7 +168,14 @@ class _RunProgress:
 def cmd_simulate(args) -> int:
     from jointdyn import simulate
 
-    model = io.load_model(args.model)
+    if (args.force is None) != (args.omega is None):
+        raise ValueError("`--force DOF=F` and `--omega W` go together: the load F cos(W t)")
+    force = None
+    if args.force is not None:
+        from jointdyn.forcing import HarmonicForce
+
+        force = HarmonicForce(_force(args.force), omega=args.omega)
+    model = io.load_model(args.model, require_initial=force is None)
     if args.sample_dt and not args.history:
         raise ValueError("`--sample-dt` applies to `--history` only")
     method = _validate.configure(args.method, simulate.METHODS, {"dt": args.dt, "n_modes": args.n_modes,
@@ -186,11 +193,11 @@ def cmd_simulate(args) -> int:
         times = np.linspace(0.0, t_end, 2001)
     history = None
     if args.history:
-        response, history = _simulate_with_history(args, model, t_end, method, modes, tracked)
+        response, history = _simulate_with_history(args, model, t_end, method, modes, tracked, force)
     else:
         with _RunProgress(f"simulate ({args.method})") as progress:
             response = simulate.simulate(model, t_end, method=method, output_times=times, modes=modes,
-                                         extrema_dofs=tracked, progress=progress)
+                                         extrema_dofs=tracked, progress=progress, force=force)
     print(response.summary(model.name))
     figure = None
     if args.plot:
@@ -451,7 +458,7 @@ def cmd_sweep(args) -> int:
     return 0
 
 
-def _simulate_with_history(args, model, t_end, method, modes, tracked):
+def _simulate_with_history(args, model, t_end, method, modes, tracked, force=None):
     """``simulate --history FILE --sample-dt DT``: the response and the sampled history's file contents."""
     from jointdyn import history
 
@@ -460,7 +467,7 @@ def _simulate_with_history(args, model, t_end, method, modes, tracked):
         raise ValueError(f"`--history` must end in {', '.join(history.FORMATS)}, got {args.history!r}")
     sample_dt = args.sample_dt or t_end / 1000
     response, sampled = history.sample_history(model, t_end, sample_dt, method=method, modes=modes,
-                                               extrema_dofs=tracked)
+                                               extrema_dofs=tracked, force=force)
     try:
         data = sampled.encode(suffix, dofs=None if isinstance(tracked, str) else tracked)
     except ImportError as error:  # pyarrow for .parquet
@@ -536,6 +543,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "N steps (t_end / dt; default 10000000)")
     p.add_argument("--max-extrema", type=_positive_int, metavar="N", help="exact: bound on the extrema recorded "
                    "(default 1000000; an undamped run predicted to exceed it is refused)")
+    p.add_argument("--force", action="append", metavar="DOF=F",
+                   help="harmonic load F cos(W t) on DOF (force), repeatable; with --omega. The model may then "
+                   "leave out [initial] (released from rest)")
+    p.add_argument("--omega", type=_positive, metavar="W", help="angular frequency of the --force load (rad/time)")
     outputs(p)
     p.set_defaults(run=cmd_simulate)
 

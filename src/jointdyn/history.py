@@ -176,7 +176,8 @@ def sample_times(t_end: float, sample_dt: float) -> np.ndarray:
     return np.minimum(np.arange(count) * sample_dt, t_end)
 
 
-def sample_history(model: Model, t_end: float, sample_dt: float, method="exact", modes=None, extrema_dofs="all"):
+def sample_history(model: Model, t_end: float, sample_dt: float, method="exact", modes=None, extrema_dofs="all",
+                   force=None):
     """Integrate `model` and sample its displacement, velocity, sliders and joint forces.
 
     Parameters
@@ -187,8 +188,9 @@ def sample_history(model: Model, t_end: float, sample_dt: float, method="exact",
         End time (time), > 0.
     sample_dt : float
         Sampling step (time), > 0; samples at ``0, dt, 2 dt, ... <= t_end``.
-    method, modes, extrema_dofs
-        As for :func:`jointdyn.simulate.simulate`.
+    method, modes, extrema_dofs, force
+        As for :func:`jointdyn.simulate.simulate` (`force`: a harmonic load
+        ``F cos(omega t)``, or None for free motion).
 
     Returns
     -------
@@ -212,12 +214,13 @@ def sample_history(model: Model, t_end: float, sample_dt: float, method="exact",
     samples = sample_times(t_end, sample_dt)
     structure = model.structure
     if structure.n_joints:
-        first = simulate(model, t_end, method=method, extrema_dofs=[])
+        first = simulate(model, t_end, method=method, extrema_dofs=[], force=force)
         events = np.array([event.time for event in first.events if 0.0 < event.time <= t_end])
         grid = np.union1d(samples, events)
     else:
         grid = samples
-    response = simulate(model, t_end, method=method, output_times=grid, modes=modes, extrema_dofs=extrema_dofs)
+    response = simulate(model, t_end, method=method, output_times=grid, modes=modes, extrema_dofs=extrema_dofs,
+                        force=force)
     at_samples = np.searchsorted(grid, samples)
     elements = structure.joint_elements()
     stretch = elements.connections @ response.displacement
