@@ -202,3 +202,15 @@ def test_bad_force_is_refused_naming_the_argument():
     free = simulate(model, t_end=1.0)
     with pytest.raises(ValueError, match="force"):
         free.steady_state()
+
+
+@pytest.mark.parametrize("slip_force", [1e-8, 1e-9])
+def test_a_tiny_slip_force_under_a_load_slips_at_once(slip_force):
+    """The round-off of a forced state is that of its particular part (0.9 here), not of the state (2e-8 at the
+    first slip): the joint must slip there, and the motion is the linear one with ``k`` to the friction's effect."""
+    times = np.linspace(0.0, 30.0, 301)
+    result = simulate(Model(sdof(slip_force), [0.0]), t_end=30.0, output_times=times,
+                      force=HarmonicForce({"x1": 0.2}, omega=1.1))
+    reference = linear_forced(1.0, 1.0, 0.3, [0.2], 1.1, [0.0], times)
+    assert np.max(np.abs(result.displacement - reference)) < 10 * slip_force
+    assert result.n_events > 10

@@ -350,8 +350,11 @@ class _ExactRun(_common.Run):
     def _force_noise(self, x, sliders, condition):
         """Round-off level of the joint forces ``k_j (b_j @ x - y_j)`` (force)."""
         joints = self.joints
+        displacement = np.abs(joints.connections) @ np.abs(x)
+        if self.load is not None:  # a forced state is the sum of its homogeneous and particular parts
+            displacement = displacement + np.sum(np.abs(joints.connections), axis=1) * self.x_ref
         return 1e3 * EPS * max(condition, 1.0) * (
-            joints.slip_force + joints.stiffness * (np.abs(joints.connections) @ np.abs(x) + np.abs(sliders))
+            joints.slip_force + joints.stiffness * (displacement + np.abs(sliders))
         )
 
     def _taylor_terms(self, derivatives, rows):
