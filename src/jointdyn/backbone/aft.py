@@ -445,7 +445,7 @@ class SlipSchedule:
 
 
 def slip_schedule(elements: JenkinsElements, basis: HarmonicBasis, q) -> SlipSchedule:
-    """The stick/slip phases of each element for the periodic stretch ``u = q . b`` (length).
+    """The stick/slip phases of each element for the periodic stretch ``u = q @ b`` (length).
 
     The walk of :func:`exact_forces` from the global maximum (module
     docstring, steady state), reporting the intervals instead of their
