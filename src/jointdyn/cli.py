@@ -175,7 +175,7 @@ def cmd_simulate(args) -> int:
         from jointdyn.forcing import HarmonicForce
 
         force = HarmonicForce(_force(args.force), omega=args.omega)
-    model = io.load_model(args.model, require_initial=force is None)
+    model = io.load_model(args.model) if force is None else io.load_model(args.model, require_initial=False)
     if args.sample_dt and not args.history:
         raise ValueError("`--sample-dt` applies to `--history` only")
     method = _validate.configure(args.method, simulate.METHODS, {"dt": args.dt, "n_modes": args.n_modes,
