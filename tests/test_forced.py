@@ -500,6 +500,23 @@ def test_the_exact_integrator_at_steady_state_reproduces_the_balance():
     assert abs(errors[0.75][0]) < 1e-8, errors
 
 
+def test_the_exact_integrator_reproduces_the_balance_of_an_iwan_joint():
+    """The same check with an Iwan joint of 12 sliders (twelve Jenkins elements in the integrator and the AFT).
+
+    Measured: A1 within 2.2e-6 at 1.0 rad/s after 100 periods (transient below 2e-7 of itself).
+    """
+    structure = Structure.single_dof(1.0, 0.5, 0.05, IwanJoint("J", 0.5, 0.5, -0.5, 0.1, sliders=12))
+    curve = forced_response(structure, force={"x1": 0.15}, omega=(0.6, 1.2), harmonics=7).curves[0]
+    index = int(np.argmin(np.abs(curve.omega - 1.0)))
+    omega = float(curve.omega[index])
+    period = 2.0 * math.pi / omega
+    t_end = 100 * period
+    result = simulate(Model(structure, [0.0]), t_end=t_end, force=HarmonicForce({"x1": 0.15}, omega=omega),
+                      output_times=np.linspace(t_end - 4 * period, t_end, 4 * 256 + 1))
+    assert result.n_events > 1000 and abs(result.energy.relative_residual) < 1e-12
+    assert result.steady_state(periods=4)["A1"]["x1"] == pytest.approx(curve.first_harmonic[0, index], rel=1e-4)
+
+
 # -- Iwan joints, the reduction, several force levels --------------------------------------------------------
 def test_iwan_joint_in_the_balance():
     iwan = IwanJoint("I", 1.0, 0.5, -0.5, 0.2)
