@@ -1,11 +1,13 @@
-"""Approximate methods: Half-Cycle, Amplitude Averaging and the slow flow of a backbone, for any number of DOF.
+"""Approximate methods: Half-Cycle, Amplitude Averaging, the slow flow of a backbone and the swing map, for any number of DOF.
 
 ``estimate(model, t_end, method)`` returns a :class:`~jointdyn.results.DecayEstimate`
 whose extrema compare one to one with those of
 :func:`jointdyn.simulate.simulate`. A single-DOF model is the one-mode
 case: its rows are its DOF; a multi-DOF model's rows are its modes, found
 by the modal linearisation (:class:`~jointdyn.estimate.modal.ModalLinearization`)
-whose options every method takes.
+whose options the averaging methods take. The swing map
+(:class:`~jointdyn.estimate.swing_map.SwingMap`) follows the half-swings with
+the sliders' state carried over; its rows are the stuck modes.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from jointdyn.estimate.backbone import BackboneEstimate
 from jointdyn.estimate.averaging import linearize
 from jointdyn.estimate.half_cycle import HalfCycle, instantaneous_properties
 from jointdyn.estimate.modal import ModalIterationError, ModalLinearization
+from jointdyn.estimate.swing_map import SwingMap
 from jointdyn.results import DecayEstimate
 from jointdyn.structure import Model
 
@@ -25,6 +28,7 @@ METHODS = {
     "half-cycle": HalfCycle,
     "amplitude-averaging": AmplitudeAveraging,
     "backbone": BackboneEstimate,
+    "swing-map": SwingMap,
 }
 
 __all__ = [
@@ -33,6 +37,7 @@ __all__ = [
     "HalfCycle",
     "AmplitudeAveraging",
     "BackboneEstimate",
+    "SwingMap",
     "ModalLinearization",
     "ModalIterationError",
     "linearize",
@@ -53,9 +58,10 @@ def estimate(model: Model, t_end: float | None = None, method="amplitude-averagi
         (:func:`jointdyn.modes.default_t_end`).
     method : str or method object
         ``"half-cycle"``, ``"amplitude-averaging"`` (default), ``"backbone"``
-        (the slow flow of each mode's backbone), or a configured
+        (the slow flow of each mode's backbone), ``"swing-map"`` (half-swings
+        with the sliders' state carried over), or a configured
         :class:`HalfCycle` / :class:`AmplitudeAveraging` /
-        :class:`BackboneEstimate`, e.g.
+        :class:`BackboneEstimate` / :class:`SwingMap`, e.g.
         ``AmplitudeAveraging(variant="appendix", n_modes=10)``,
         ``BackboneEstimate(route="epmc")``. The same method runs on any
         number of DOF (see the module docstring).

@@ -8,7 +8,8 @@ the JSON-ready form the command line writes.
 - :mod:`~jointdyn.results.response`: :class:`TimeResponse` (time
   integration), :class:`Extrema`, :class:`EnergyAccount`, :class:`JointEvent`;
 - :mod:`~jointdyn.results.estimate`: :class:`DecayEstimate` (approximate
-  methods), :class:`LinearizedSystem`, :class:`LinearizedMode`;
+  methods), :class:`LinearizedSystem`, :class:`LinearizedMode`,
+  :class:`SwingMapEstimate` and :class:`Swing` (the swing map);
 - :mod:`~jointdyn.results.backbone`: :class:`Backbone` (frequency and
   damping against amplitude);
 - :mod:`~jointdyn.results.optimum`: :class:`Optimum`, :class:`Verification`,
@@ -24,13 +25,13 @@ and JSON alike (:func:`mode_label`).
 
 from jointdyn.results.backbone import Backbone
 from jointdyn.results.comparison import Comparison, MethodError
-from jointdyn.results.estimate import DecayEstimate, LinearizedMode, LinearizedSystem
+from jointdyn.results.estimate import DecayEstimate, LinearizedMode, LinearizedSystem, Swing, SwingMapEstimate
 from jointdyn.results.optimum import JointRanking, Optimum, Verification
 from jointdyn.results.response import EnergyAccount, Extrema, JointEvent, TimeResponse, mode_label, per_dof
 from jointdyn.results.sweep import SweepTable
 
 __all__ = [
     "Backbone", "Comparison", "DecayEstimate", "EnergyAccount", "Extrema", "JointEvent", "JointRanking", "LinearizedMode",
-    "LinearizedSystem", "MethodError", "Optimum", "SweepTable", "TimeResponse", "Verification", "mode_label",
-    "per_dof",
+    "LinearizedSystem", "MethodError", "Optimum", "Swing", "SwingMapEstimate", "SweepTable", "TimeResponse",
+    "Verification", "mode_label", "per_dof",
 ]

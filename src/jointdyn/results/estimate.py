@@ -1,4 +1,5 @@
-"""What an approximate method returns: :class:`DecayEstimate` and the linearised systems it holds."""
+"""What an approximate method returns: :class:`DecayEstimate` (:class:`SwingMapEstimate` for the swing map) and the
+linearised systems and half-swings they hold."""
 
 from __future__ import annotations
 
@@ -208,3 +209,114 @@ class DecayEstimate:
         """One line: method and the extrema predicted per row."""
         return f"{name or 'model'}: {self.key}; " + ", ".join(
             f"{label}: {len(e)} extrema" for label, e in zip(self.labels, self.extrema))
+
+
+@dataclass(frozen=True)
+class Swing:
+    """One half-swing of the swing map, from a turning point to the next.
+
+    Attributes
+    ----------
+    time : float
+        When it ends, at the next turning point (time).
+    amplitude : float
+        Half its peak-to-peak excursion (length for a single DOF, modal
+        coordinate of the mapped mode for several DOF).
+    slipping : int
+        Number of joints that slipped during it; 0 for the first half-swing
+        after the lock-in.
+    friction : float
+        Energy dissipated by the joints during it (energy).
+    viscous : float
+        Energy dissipated by the viscous damping during it (energy; for
+        several DOF, that of the mapped mode's coordinate).
+    """
+
+    time: float
+    amplitude: float
+    slipping: int
+    friction: float = 0.0
+    viscous: float = 0.0
+
+    def to_dict(self) -> dict:
+        """``{"t", "amplitude", "slipping"}``, the JSON form."""
+        return {"t": float(self.time), "amplitude": float(self.amplitude), "slipping": int(self.slipping)}
+
+
+@dataclass(frozen=True)
+class SwingMapEstimate(DecayEstimate):
+    """Result of the swing map (:class:`~jointdyn.estimate.swing_map.SwingMap`): a :class:`DecayEstimate` plus
+    where the structure comes to rest and how it gets there.
+
+    Rows (``labels``, ``extrema``, ``envelope``) are the DOF of a single-DOF
+    model and the stuck modes (``"mode 1"`` the lowest) of a multi-DOF one;
+    the envelope is the polyline of the predicted half-swing amplitudes
+    (half peak-to-peak, at the swings' mid-times, from ``|x0|`` at ``t = 0``).
+
+    Attributes
+    ----------
+    rest_position : ndarray or None, shape (n_dof,)
+        Equilibrium the structure rings about once no joint slips (length):
+        ``x_off = K_s^-1 sum_j k_j b_j y_j`` with the frozen sliders. None if
+        the joints still slip at ``t_end``.
+    lock_in_time : float or None
+        Time from which no joint slips again (time); 0 if none ever slips;
+        None if they still slip at ``t_end``.
+    swings : tuple of Swing
+        The half-swings up to the lock-in (the first one after it included).
+    route : str
+        How the estimate was made: ``"single-dof"``, ``"stuck"``, ``"map"``
+        or ``"reference"`` (see :class:`~jointdyn.estimate.swing_map.SwingMap`).
+    route_reason : str
+        Why that route (one line).
+    dof_extrema : tuple or None
+        One entry per DOF of the model: :class:`~jointdyn.results.Extrema`
+        of its displacement for a tracked DOF, None otherwise.
+    mapped_modes : tuple of int
+        Mode numbers (from 1) that had their own pushover map (several DOF).
+    """
+
+    rest_position: np.ndarray | None = None
+    lock_in_time: float | None = None
+    swings: tuple = ()
+    route: str = ""
+    route_reason: str = ""
+    dof_extrema: tuple | None = None
+    mapped_modes: tuple = ()
+
+    def to_dict(self) -> dict:
+        """JSON-ready (what ``jointdyn estimate --method swing-map --json`` writes).
+
+        Keys: ``method``, ``route``, ``t_end``, ``extrema`` (tracked DOF name
+        -> ``[[t, x], ...]``, ``0 < t <= t_end``), ``modal_extrema``
+        (``"mode 1"`` ... -> pairs; several DOF), ``rest_position`` (DOF name
+        -> x, or None), ``lock_in_time`` (or None), ``swings``
+        (``[{"t", "amplitude", "slipping"}, ...]``), ``wall_time_s`` and, for
+        several DOF, ``modes`` (:meth:`LinearizedMode.to_dict`).
+        """
+        tracked = self.dof_extrema or ()
+        out = {
+            "method": self.method,
+            "route": self.route,
+            "t_end": float(self.t_end),
+            "extrema": {name: e.as_pairs() for name, e in zip(self.dof_names, tracked) if e is not None},
+        }
+        if self.modes:
+            out["modal_extrema"] = {label: e.as_pairs() for label, e in zip(self.labels, self.extrema)}
+        out.update({
+            "rest_position": None if self.rest_position is None
+            else {name: float(x) for name, x in zip(self.dof_names, self.rest_position)},
+            "lock_in_time": None if self.lock_in_time is None else float(self.lock_in_time),
+            "swings": [swing.to_dict() for swing in self.swings],
+            "wall_time_s": float(self.wall_time_s),
+        })
+        if self.modes:
+            out["modes"] = [mode.to_dict(self.dof_names) for mode in self.modes]
+        return out
+
+    def summary(self, name: str = "") -> str:
+        """One line: route, lock-in, rest offset and extrema per row."""
+        lock = "no lock-in by t_end" if self.lock_in_time is None else f"lock-in at t = {self.lock_in_time:.6g}"
+        rest = "" if self.rest_position is None else f", rest offset max |x| {np.max(np.abs(self.rest_position)):.4g}"
+        rows = ", ".join(f"{label}: {len(e)} extrema" for label, e in list(zip(self.labels, self.extrema))[:6])
+        return f"{name or 'model'}: {self.method} ({self.route}); {lock}{rest}; {len(self.swings)} swings; {rows}"
