@@ -19,9 +19,21 @@ compared per DOF for the time integrators and per mode for modal estimates,
 on the exact response projected on that estimate's own modes (Figs. 6-7);
 there ``scale = ||y0||`` (the mass norm of ``x0``, the same for every mode),
 so a weakly excited mode is not judged relative to its own tiny start.
+
+Each row also carries the designer's measures
+(:func:`jointdyn.decay.designer_measures`) of the method and their errors
+against exact: the times to fall to 50% and 20% of the initial amplitude
+about each one's own final rest position, the rest offset, the first
+half-swing and the lock-in plateau. The rest position of a time integration
+is its certified rest position, else the stuck equilibrium of its final
+sliders; its lock-in time is that of its last stick/slip event. An estimate
+without a rest position (Half-Cycle, AA) decays about 0 and predicts no
+lock-in.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -117,28 +129,37 @@ def compare(model: Model, t_end: float | None = None, methods=None) -> Compariso
         integrators.insert(0, simulate_module.Exact())
     results = {m.name: simulate(model, t_end, method=m, modes=shapes) for m in integrators}
     reference = results["exact"]
+    ref_rest, ref_lock = _integration_rest(model, reference), _last_event(reference)
     rows = []
     x0 = model.initial_displacement
     for key, result in results.items():
-        for label, ref, other, start in zip(structure.dof_names, reference.extrema, result.extrema, x0):
+        rest, lock = _integration_rest(model, result), _last_event(result)
+        for i, (label, ref, other, start) in enumerate(zip(structure.dof_names, reference.extrema, result.extrema, x0)):
             env_t, env = _swing_envelope(other, float(start))
             rows.append(_row(key, label, ref, other, float(start), abs(float(start)), period, env_t, env,
-                             result.wall_time_s, reference.wall_time_s))
+                             result.wall_time_s, reference.wall_time_s,
+                             (ref_rest[i], ref_lock, rest[i], lock)))
     offset = 0
     modal_scale = float(np.sqrt(x0 @ structure.mass @ x0))
     for key, result in estimates.items():
+        rest = getattr(result, "rest_position", None)
+        rest = np.zeros(structure.n_dof) if rest is None else rest
+        lock = getattr(result, "lock_in_time", None)
         if result.modes:
             for i, (mode, other) in enumerate(zip(result.modes, result.extrema)):
                 ref = reference.modal_extrema[offset]
                 offset += 1
+                weights = structure.mass @ mode.shape
                 rows.append(_row(key, mode.label, ref, other, float(mode.modal_initial_displacement), modal_scale,
                                  2.0 * np.pi / mode.stuck.omega, result.envelope_time, result.envelope[i],
-                                 result.wall_time_s, reference.wall_time_s))
+                                 result.wall_time_s, reference.wall_time_s,
+                                 (float(weights @ ref_rest), ref_lock, float(weights @ rest), lock)))
         else:
             for i, (label, ref, other, start) in enumerate(zip(structure.dof_names, reference.extrema,
                                                                result.extrema, x0)):
                 rows.append(_row(key, label, ref, other, float(start), abs(float(start)), period,
-                                 result.envelope_time, result.envelope[i], result.wall_time_s, reference.wall_time_s))
+                                 result.envelope_time, result.envelope[i], result.wall_time_s, reference.wall_time_s,
+                                 (ref_rest[i], ref_lock, rest[i], lock)))
     results.update(estimates)
     return Comparison(model=model, t_end=float(t_end), rows=tuple(rows), results=results)
 
@@ -147,11 +168,46 @@ def _is_method(method, registry: dict) -> bool:
     return method in registry if isinstance(method, str) else isinstance(method, tuple(registry.values()))
 
 
-def _row(key, label, ref, other, initial, scale, period, env_t, env, wall_time, reference_time) -> MethodError:
+def _integration_rest(model: Model, response) -> np.ndarray:
+    """Rest position of a time response: the certified one, else the stuck equilibrium of its final sliders."""
+    if response.rest_position is not None:
+        return np.asarray(response.rest_position, dtype=float)
+    structure = model.structure
+    elements = structure.joint_elements()
+    load = elements.connections.T @ (elements.stiffness * np.asarray(response.final_sliders, dtype=float))
+    return np.linalg.solve(structure.stuck_stiffness(), load)
+
+
+def _last_event(response) -> float:
+    """Time of the last stick/slip event of a time response (0 without any)."""
+    return max((event.time for event in response.events), default=0.0)
+
+
+def _row(key, label, ref, other, initial, scale, period, env_t, env, wall_time, reference_time,
+         rests=None) -> MethodError:
     n, amp, rms, terr = swing_errors(ref, other, initial, period, scale)
     env_max, env_rms = envelope_errors(ref, initial, env_t, env, scale)
-    return MethodError(key, label, n, amp, rms, terr, env_max, env_rms, wall_time,
-                       reference_time / max(wall_time, 1e-12))
+    error = MethodError(key, label, n, amp, rms, terr, env_max, env_rms, wall_time,
+                        reference_time / max(wall_time, 1e-12))
+    if rests is None or scale == 0.0:
+        return error
+    ref_rest, ref_lock, rest, lock = rests
+    mine = decay.designer_measures(other, initial, rest, lock)
+    exact = decay.designer_measures(ref, initial, ref_rest, ref_lock)
+
+    def relative(a, b):
+        return None if a is None or b is None or b == 0.0 else a / b - 1.0
+
+    def difference(a, b):
+        return None if a is None or b is None else abs(a - b) / scale
+
+    return replace(error, t50=mine.t50, t20=mine.t20, t50_error=relative(mine.t50, exact.t50),
+                   t20_error=relative(mine.t20, exact.t20), rest_offset=rest / scale,
+                   rest_error=abs(rest - ref_rest) / scale,
+                   first_swing=None if mine.first_swing is None else mine.first_swing / scale,
+                   first_swing_error=difference(mine.first_swing, exact.first_swing),
+                   plateau=None if mine.plateau is None else mine.plateau / scale,
+                   plateau_error=difference(mine.plateau, exact.plateau))
 
 
 _face.make_callable(__name__, compare)

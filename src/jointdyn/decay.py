@@ -5,9 +5,16 @@ The amplitude of a swing is half its peak-to-peak excursion,
 the swing's mid-time ``(t_{k-1} + t_k) / 2``. It needs no rest position, so it
 is fair to responses that end oscillating about a shifted equilibrium
 (NOTES.md §2, ``eps > 0.5``).
+
+:func:`designer_measures` gives what a designer asks of a decay: the times to
+fall to 50% and 20% of the initial amplitude about the final rest position,
+the first half-swing's amplitude and the plateau the stuck structure rings
+at after the lock-in (:class:`DesignerMeasures`).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -83,3 +90,75 @@ def decay_rate(extrema: Extrema, initial: float, upper: float, lower: float) -> 
         inside[min(np.searchsorted(edges, t_upper), len(half_periods)) - 1] = True
     omega = np.pi / float(np.mean(half_periods[inside]))
     return float(np.log(upper / lower) / (t_lower - t_upper)), omega
+
+
+@dataclass(frozen=True)
+class DesignerMeasures:
+    """What a designer reads off a free decay, in the units of the signal (length or modal coordinate).
+
+    Attributes
+    ----------
+    rest : float
+        The final rest position the amplitudes are measured about.
+    initial_amplitude : float
+        ``A_0 = |x0 - rest|``.
+    t50, t20 : float or None
+        First time the amplitude about `rest`, ``A_k = |x_k - rest|`` at the
+        extrema, falls to 50% and 20% of ``A_0`` (time), log-linearly
+        interpolated from ``(0, A_0)`` through the extrema; None if it does
+        not within the extrema.
+    first_swing : float or None
+        Amplitude of the first half-swing, ``|x_1 - x0| / 2`` (half
+        peak-to-peak); None without an extremum.
+    plateau : float or None
+        ``A_k`` of the first extremum after the lock-in time: the amplitude
+        the stuck structure rings at once no joint slips; None without a
+        lock-in time or an extremum after it.
+    """
+
+    rest: float
+    initial_amplitude: float
+    t50: float | None
+    t20: float | None
+    first_swing: float | None
+    plateau: float | None
+
+
+def designer_measures(extrema: Extrema, initial: float, rest: float = 0.0,
+                      lock_in_time: float | None = None) -> DesignerMeasures:
+    """Times to 50% and 20%, first-swing amplitude and lock-in plateau of one signal (see :class:`DesignerMeasures`).
+
+    Parameters
+    ----------
+    extrema : Extrema
+        Local extrema after the release.
+    initial : float
+        Release value at ``t = 0``.
+    rest : float
+        Final rest position (same units); 0 for a method that assumes the
+        structure decays about its original equilibrium.
+    lock_in_time : float or None
+        Time from which no joint slips (time), for the plateau.
+
+    Notes
+    -----
+    For ``x = r + A_0 e^(-sigma t) cos(omega t)`` sampled at its extrema the
+    crossing times are those of the envelope to within the log-linear
+    interpolation between two extrema (exact for the envelope itself).
+    """
+    amplitude0 = abs(float(initial) - float(rest))
+    amplitudes = np.abs(np.asarray(extrema.values, dtype=float) - rest)
+    times = np.concatenate([[0.0], extrema.times])
+    sequence = np.concatenate([[amplitude0], amplitudes])
+    t50 = t20 = None
+    if amplitude0 > 0.0:
+        with np.errstate(divide="ignore"):
+            t50 = crossing_time(times, sequence, 0.5 * amplitude0)
+            t20 = crossing_time(times, sequence, 0.2 * amplitude0)
+    first = 0.5 * abs(float(extrema.values[0]) - float(initial)) if len(extrema) else None
+    plateau = None
+    if lock_in_time is not None:
+        after = np.flatnonzero(np.asarray(extrema.times) > lock_in_time)
+        if after.size:
+            plateau = float(amplitudes[after[0]])
+    return DesignerMeasures(float(rest), amplitude0, t50, t20, first, plateau)

@@ -38,6 +38,8 @@ import numpy as np
 from jointdyn.estimate import _decay
 from jointdyn.estimate._oscillator import Phase
 
+_EPS = 2.220446049250313e-16
+
 #: Stiffness below this fraction of the stuck stiffness counts as zero (an element-free mechanism phase).
 _ZERO_STIFFNESS = 1e-13
 
@@ -177,6 +179,97 @@ class SdfMap:
             stored += 0.5 * f * f / k
         return stored
 
+    def _fast_half_swing(self, x, y):
+        """:meth:`half_swing` for one element with both phases under-damped, inlined (the common case).
+
+        Same closed forms as :class:`~jointdyn.estimate._oscillator.Phase`:
+        the stuck phase starts at rest, so ``x - x_s = u0 e^(-sigma t)
+        (cos(w t) + (sigma / w) sin(w t))`` and its turning point is at
+        ``t = pi / w``; the slip onset is located by Newton's method from the
+        undamped crossing. Returns ``(duration, x_end, slider, slipped,
+        friction, viscous)``, None at an equilibrium; ``False`` if a case
+        needs the general path.
+        """
+        b, kd, fs = self.beta[0], self.ke[0], self.fe[0]
+        m, k, sigma = self.m, self.k, self.stuck_sigma
+        force = kd * (b * x - y)
+        restoring = k * x + b * force
+        if restoring == 0.0:
+            return None
+        d = -1.0 if restoring > 0.0 else 1.0
+        s = 1.0 if b * d > 0.0 else -1.0
+        x_on = (y + s * fs / kd) / b
+        centre = b * kd * y / self.stuck_stiffness
+        u0 = x - centre
+        w, ratio = self._fast_stuck
+        x_turn = centre - u0 * ratio
+        if d * (x_turn - x_on) < 0.0:  # no slip: the half-swing is linear and stuck
+            return math.pi / w, x_turn, y, 0, 0.0, None
+        target = (x_on - centre) / u0
+        if target >= 1.0:  # the onset at the start (zero slip force)
+            tau = 0.0
+            v = 0.0
+        else:
+            # u / u0 = e^(-sigma t) r cos(w t - phase), r = sqrt(1 + (sigma / w)^2): one fixed-point step
+            # from the undamped crossing, then Newton (quadratic) to round-off
+            phase_shift, radius, rate = self._fast_newton
+            tau = (phase_shift + math.acos(max(-1.0, min(1.0, target / radius)))) / w
+            if sigma:
+                tau = (phase_shift + math.acos(max(-1.0, min(1.0, target * math.exp(sigma * tau) / radius)))) / w
+            hi = math.pi / w
+            for _ in range(8):
+                decay = math.exp(-sigma * tau)
+                c, sn = math.cos(w * tau), math.sin(w * tau)
+                g = decay * (c + (sigma / w) * sn) - target
+                slope = -decay * rate * sn
+                if slope == 0.0:
+                    break
+                step = g / slope
+                tau -= step
+                if abs(step) <= 4.0 * _EPS * hi:
+                    break
+            else:
+                return False  # not converged: the general path brackets the root
+            if not 0.0 <= tau <= hi:
+                return False
+            v = -u0 * math.exp(-sigma * tau) * rate * math.sin(w * tau)
+        soft = self.stuck_stiffness - b * b * kd
+        if soft <= self.zero or self._fast_slip is None:
+            return False
+        w2, w02sq = self._fast_slip
+        centre2 = -b * s * fs / soft
+        u2 = x_on - centre2
+        q = w02sq * u2 + sigma * v
+        if v == 0.0:
+            theta = math.pi
+        elif q == 0.0:
+            theta = 0.5 * math.pi
+        else:
+            theta = math.atan(w2 * v / q)
+            if theta <= 0.0:
+                theta += math.pi
+        t2 = theta / w2
+        decay = math.exp(-sigma * t2)
+        x_end = centre2 + decay * (u2 * math.cos(theta) + (v + sigma * u2) / w2 * math.sin(theta))
+        slider = b * x_end - s * fs / kd
+        return tau + t2, x_end, slider, 1, fs * abs(slider - y), None
+
+    def _fast_path(self):
+        """Constants of :meth:`_fast_half_swing`, or False if it does not apply."""
+        if self.n != 1 or self.beta[0] == 0.0:
+            return False
+        sigma = self.stuck_sigma
+        wsq = self.stuck_stiffness / self.m - sigma * sigma
+        if not wsq > 0.0:
+            return False
+        w = math.sqrt(wsq)
+        self._fast_stuck = (w, math.exp(-sigma * math.pi / w))
+        self._fast_newton = (math.atan(sigma / w), math.sqrt(1.0 + (sigma / w) ** 2), self.stuck_stiffness / self.m / w)
+        soft = self.stuck_stiffness - self.beta[0] ** 2 * self.ke[0]
+        slip_wsq = soft / self.m - sigma * sigma
+        self._fast_slip = (math.sqrt(slip_wsq), soft / self.m) if soft > self.zero and slip_wsq > 0.0 else None
+        return self._fast_slip is not None
+
     def run(self, x0, t_end, max_swings, energy=True):
         """Extrema, swings, lock-in and rest position from the release at `x0` up to `t_end`.
 
@@ -191,8 +284,24 @@ class SdfMap:
         t, x = 0.0, float(x0)
         lock_in = None
         creeping = False
+        fast = self._fast_path()
+        if fast:
+            b0, ke0, k0 = self.beta[0], self.ke[0], self.k
         for _ in range(max_swings):
-            step = self.half_swing(x, sliders, energy)
+            step = False
+            if fast:
+                step = self._fast_half_swing(x, sliders[0])
+                if step:
+                    duration, x_end, slider, slipping, friction, _ = step
+                    if energy:
+                        f_a = ke0 * (b0 * x - sliders[0])
+                        f_b = ke0 * (b0 * x_end - slider)
+                        viscous = 0.5 * (k0 * (x * x - x_end * x_end) + (f_a * f_a - f_b * f_b) / ke0) - friction
+                    else:
+                        viscous = 0.0
+                    step = (duration, x_end, [slider], slipping, friction, viscous)
+            if step is False:
+                step = self.half_swing(x, sliders, energy)
             if step is None:  # released at rest at an equilibrium
                 lock_in = t
                 break

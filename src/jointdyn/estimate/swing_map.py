@@ -153,25 +153,36 @@ class SwingMap:
             raise TypeError(f"`model` must be a Model, got {type(model).__name__}")
         t_end = _validate.positive("t_end", t_end)
         start = time.perf_counter()
-        elements = model.structure.joint_elements()  # TypeError for a joint without a force law
         if model.structure.n_dof == 1:
-            result = self._single_dof(model, t_end, elements)
+            result = self._single_dof(model, t_end)
         else:
+            elements = model.structure.joint_elements()  # TypeError for a joint without a force law
             result = _MultiDof(self, model, t_end, elements).run()
         object.__setattr__(result, "wall_time_s", time.perf_counter() - start)
         return result
 
     # -- one DOF ---------------------------------------------------------------------
-    def _single_dof(self, model, t_end, elements) -> SwingMapEstimate:
+    def _single_dof(self, model, t_end) -> SwingMapEstimate:
         structure = model.structure
         x0 = float(model.initial_displacement[0])
-        sdf = SdfMap(structure.mass[0, 0], structure.stiffness[0, 0], structure.damping[0, 0],
-                     elements.connections[:, 0], elements.stiffness, elements.slip_force, elements.joint)
+        beta, stiffness, slip, owner = [], [], [], []
+        for index, (joint, row) in enumerate(zip(structure.joints, structure.connections[:, 0].tolist())):
+            elements = joint.elements()
+            if elements is None:
+                raise TypeError(f"the swing map needs a force law; joint {joint.name!r} ({type(joint).__name__}) "
+                                "has only a describing function")
+            count = elements.n_elements
+            beta += [row] * count
+            stiffness += elements.stiffness.tolist()
+            slip += elements.slip_force.tolist()
+            owner += [index] * count
+        sdf = SdfMap(structure.mass[0, 0], structure.stiffness[0, 0], structure.damping[0, 0], beta, stiffness, slip,
+                     owner)
         out = sdf.run(x0, t_end, self.max_swings)
         extrema = Extrema(out["times"], out["values"])
         envelope_time, envelope = _swing_polyline(extrema, x0)
         rest = None if out["rest_position"] is None else np.array([out["rest_position"]])
-        swings = tuple(Swing(*swing) for swing in out["swings"])
+        swings = tuple(map(Swing._make, out["swings"]))
         return SwingMapEstimate(
             method=self.name, labels=structure.dof_names, t_end=float(t_end), extrema=(extrema,),
             envelope_time=envelope_time, envelope=envelope[np.newaxis, :], dof_names=structure.dof_names,
@@ -181,10 +192,16 @@ class SwingMap:
 
 def _swing_polyline(extrema: Extrema, initial: float):
     """Half-swing amplitudes of `extrema` as a polyline from ``(0, |initial|)``: ``(times, amplitudes)``."""
-    times = np.concatenate([[0.0], extrema.times])
-    values = np.concatenate([[initial], extrema.values])
-    mid = 0.5 * (times[1:] + times[:-1])
-    return np.concatenate([[0.0], mid]), np.concatenate([[abs(initial)], 0.5 * np.abs(np.diff(values))])
+    n = len(extrema.times)
+    times = np.empty(n + 1)
+    amplitudes = np.empty(n + 1)
+    times[0], amplitudes[0] = 0.0, abs(initial)
+    if n:
+        times[1] = 0.5 * extrema.times[0]
+        times[2:] = 0.5 * (extrema.times[1:] + extrema.times[:-1])
+        amplitudes[1] = 0.5 * abs(extrema.values[0] - initial)
+        amplitudes[2:] = 0.5 * np.abs(extrema.values[1:] - extrema.values[:-1])
+    return times, amplitudes
 
 
 def _tracked(structure, dofs) -> np.ndarray:
@@ -278,7 +295,7 @@ class _MultiDof:
         runs = {k: self._mode_map(k) for k in mapped}
         main = runs[dominant]
         if main["lock_in_time"] is not None:
-            ring = modes.ringing(main["lock_in_time"], main["lock_x"], np.zeros_like(self.x0), main["lock_y"])
+            ring = self._lock_in_ringing(ring0, main, dominant)
             if modes.certified_after(ring, self.t_end) is None:
                 slip = modes.first_slip(ring, self.t_end)
                 if slip is not None:
@@ -312,6 +329,25 @@ class _MultiDof:
                   f"(energy share >= {method.energy_share:g})")
         return self._result("map", reason, rows, dof, rest, main["lock_in_time"], main["swings"],
                             tuple(k + 1 for k in mapped))
+
+    def _lock_in_ringing(self, ring0, main, dominant):
+        """The stuck motion after the lock-in of the dominant mode's map.
+
+        The dominant mode starts at rest from the map's turning point; every
+        other mode carries on with the displacement and velocity of its stuck
+        ringing from the release at that time (about the new offset): the
+        remaining modal amplitudes the no-slip certificate and the slip search
+        are applied to.
+        """
+        modes = self.modes
+        t_lock = main["lock_in_time"]
+        ring = modes.ringing(t_lock, main["lock_x"], np.zeros_like(self.x0), main["lock_y"])
+        others = np.array([k for k in range(len(self.values)) if k != dominant], dtype=int)
+        if others.size:
+            a, v = _ringing.modal_history(modes, others, ring0, [t_lock])
+            ring.a[others] = a[:, 0] + ring0.modal_offset[others] - ring.modal_offset[others]
+            ring.adot[others] = v[:, 0]
+        return ring
 
     def _mode_map(self, k: int) -> dict:
         """The pushover map of mode `k` from the release: extrema, swings, lock-in state."""

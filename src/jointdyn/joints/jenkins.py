@@ -118,8 +118,12 @@ class JenkinsJoint(Joint):
         return JenkinsJoint(self.name, self.stiffness, slip_force, self.friction_coefficient)
 
     def elements(self) -> JenkinsElements:
-        """One Jenkins element: this joint's spring and slider."""
-        return JenkinsElements(np.array([self.stiffness]), np.array([self.slip_force]))
+        """One Jenkins element: this joint's spring and slider (built once: both are immutable)."""
+        cached = self.__dict__.get("_elements")
+        if cached is None:
+            cached = JenkinsElements(np.array([self.stiffness]), np.array([self.slip_force]))
+            object.__setattr__(self, "_elements", cached)
+        return cached
 
     def mean_coefficients(self, lower: float, upper: float) -> tuple[float, float]:
         """Means of ``F_c(A)/A`` and ``-F_s/A`` over ``[lower, upper]`` in closed form (:func:`mean_coefficients`)."""

@@ -30,6 +30,24 @@ class MethodError:
         Wall time of the method (s).
     speedup : float
         ``wall_time(exact) / wall_time(method)`` (-).
+    t50, t20 : float or None
+        The method's times to fall to 50% and 20% of the initial amplitude
+        about its final rest position (time;
+        :func:`jointdyn.decay.designer_measures`); None if not reached.
+    t50_error, t20_error : float or None
+        ``t / t_exact - 1`` (-); None where either is missing.
+    rest_offset : float
+        The method's final rest position (of the DOF or mode) over ``scale`` (-);
+        0 for a method that assumes none.
+    rest_error : float
+        ``|rest - rest_exact| / scale`` (-).
+    first_swing, first_swing_error : float or None
+        First half-swing amplitude over ``scale`` (-), and its difference from
+        the exact one (absolute, over ``scale``).
+    plateau, plateau_error : float or None
+        Amplitude about the rest position at the first extremum after the
+        lock-in, over ``scale`` (-), and its difference from the exact one;
+        None for a method that predicts no lock-in.
     """
 
     method: str
@@ -42,11 +60,21 @@ class MethodError:
     envelope_rms: float
     wall_time_s: float
     speedup: float
+    t50: float | None = None
+    t20: float | None = None
+    t50_error: float | None = None
+    t20_error: float | None = None
+    rest_offset: float = 0.0
+    rest_error: float = 0.0
+    first_swing: float | None = None
+    first_swing_error: float | None = None
+    plateau: float | None = None
+    plateau_error: float | None = None
 
     def to_dict(self) -> dict:
-        """The fields as a JSON-ready dict."""
-        return {name: (value if isinstance(value, str) else int(value) if isinstance(value, int) else float(value))
-                for name, value in self.__dict__.items()}
+        """The fields as a JSON-ready dict (None stays None)."""
+        return {name: (value if value is None or isinstance(value, str) else int(value) if isinstance(value, int)
+                       else float(value)) for name, value in self.__dict__.items()}
 
 
 @dataclass(frozen=True)
@@ -68,15 +96,17 @@ class Comparison:
     results: dict
 
     def table(self) -> str:
-        """The rows as a fixed-width text table."""
+        """The rows as a fixed-width text table: errors, then the designer's measures against exact."""
         head = (f"{'method':<40}{'label':<8}{'swings':>7}{'max amp err':>13}{'max t err':>11}"
-                f"{'max env err':>13}{'rms env err':>13}{'wall [s]':>11}{'speed-up':>10}")
+                f"{'max env err':>13}{'rms env err':>13}{'wall [s]':>11}{'speed-up':>10}"
+                f"{'t50 err':>9}{'t20 err':>9}{'rest err':>10}{'1st err':>9}{'plat err':>10}")
         lines = [head, "-" * len(head)]
         for row in self.rows:
             lines.append(
                 f"{row.method:<40}{row.label:<8}{row.n_compared:>7d}{row.amplitude_error:>13.3e}"
                 f"{row.time_error:>11.3e}{row.envelope_error:>13.3e}{row.envelope_rms:>13.3e}"
-                f"{row.wall_time_s:>11.3e}{row.speedup:>10.1f}"
+                f"{row.wall_time_s:>11.3e}{row.speedup:>10.1f}{_percent(row.t50_error):>9}{_percent(row.t20_error):>9}"
+                f"{row.rest_error:>10.3f}{_fixed(row.first_swing_error):>9}{_fixed(row.plateau_error):>10}"
             )
         return "\n".join(lines)
 
@@ -89,3 +119,12 @@ class Comparison:
     def to_dict(self) -> dict:
         """JSON-ready: ``model`` (name), ``t_end``, ``rows`` (:meth:`MethodError.to_dict` each)."""
         return {"model": self.model.name, "t_end": float(self.t_end), "rows": [row.to_dict() for row in self.rows]}
+
+
+def _percent(value) -> str:
+    """``+12%`` for a relative error, ``-`` for None."""
+    return "-" if value is None else f"{100.0 * value:+.0f}%"
+
+
+def _fixed(value) -> str:
+    return "-" if value is None else f"{value:.3f}"

@@ -4,6 +4,7 @@ linearised systems and half-swings they hold."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -211,9 +212,8 @@ class DecayEstimate:
             f"{label}: {len(e)} extrema" for label, e in zip(self.labels, self.extrema))
 
 
-@dataclass(frozen=True)
-class Swing:
-    """One half-swing of the swing map, from a turning point to the next.
+class Swing(NamedTuple):
+    """One half-swing of the swing map, from a turning point to the next (an immutable record).
 
     Attributes
     ----------
