@@ -87,7 +87,7 @@ def default_methods(model: Model) -> tuple:
             "backbone")
 
 
-def compare(model: Model, t_end: float | None = None, methods=None) -> Comparison:
+def compare(model: Model, t_end: float | None = None, methods=None, reference="exact", dofs="all") -> Comparison:
     """Run `methods` on `model` up to `t_end` and measure each against the exact response.
 
     Parameters
@@ -98,7 +98,15 @@ def compare(model: Model, t_end: float | None = None, methods=None) -> Compariso
     methods : sequence or None
         Names or configured method objects of :mod:`jointdyn.simulate` and
         :mod:`jointdyn.estimate`; default :func:`default_methods`.
-        ``"exact"`` is always run as the reference.
+        The reference is always run.
+    reference : str or method object
+        The reference integrator, ``"exact"`` (default) or e.g.
+        ``"stuck-modal"`` for a structure too large for the exact method;
+        its rows are labelled by its name.
+    dofs : "all" or sequence of str or int
+        DOFs whose extrema the time integrations locate and compare
+        (``extrema_dofs`` of :func:`~jointdyn.simulate.simulate`); ``[]``
+        compares the modal estimates only.
 
     Returns
     -------
@@ -125,16 +133,19 @@ def compare(model: Model, t_end: float | None = None, methods=None) -> Compariso
             raise ValueError(f"`methods` entries must be one of {known} or their method objects, got {method!r}")
     modal = [result for result in estimates.values() if result.modes]
     shapes = np.column_stack([mode.shape for result in modal for mode in result.modes]) if modal else None
-    if "exact" not in [m.name for m in integrators]:
-        integrators.insert(0, simulate_module.Exact())
-    results = {m.name: simulate(model, t_end, method=m, modes=shapes) for m in integrators}
-    reference = results["exact"]
+    reference = _validate.method("reference", reference, simulate_module.METHODS, "time integration")
+    integrators = [m for m in integrators if m.name != reference.name]
+    integrators.insert(0, reference)
+    results = {m.name: simulate(model, t_end, method=m, modes=shapes, extrema_dofs=dofs) for m in integrators}
+    reference = results[reference.name]
     ref_rest, ref_lock = _integration_rest(model, reference), _last_event(reference)
     rows = []
     x0 = model.initial_displacement
     for key, result in results.items():
         rest, lock = _integration_rest(model, result), _last_event(result)
         for i, (label, ref, other, start) in enumerate(zip(structure.dof_names, reference.extrema, result.extrema, x0)):
+            if ref is None or other is None:
+                continue
             env_t, env = _swing_envelope(other, float(start))
             rows.append(_row(key, label, ref, other, float(start), abs(float(start)), period, env_t, env,
                              result.wall_time_s, reference.wall_time_s,
@@ -157,6 +168,8 @@ def compare(model: Model, t_end: float | None = None, methods=None) -> Compariso
         else:
             for i, (label, ref, other, start) in enumerate(zip(structure.dof_names, reference.extrema,
                                                                result.extrema, x0)):
+                if ref is None:
+                    continue
                 rows.append(_row(key, label, ref, other, float(start), abs(float(start)), period,
                                  result.envelope_time, result.envelope[i], result.wall_time_s, reference.wall_time_s,
                                  (ref_rest[i], ref_lock, rest[i], lock)))

@@ -73,9 +73,33 @@ class ModePushover:
         Its eigenvalue ``omega^2`` (1/time^2), > 0.
     flexibility : ndarray, shape (n_dof, n_elements)
         ``G = K_s^-1 B^T``.
+    participation, eigenvalues : ndarray or None
+        ``phi_jk = b_j @ u_k`` (n_elements, n_modes) and ``omega_k^2`` of the
+        stuck modes in which the residual vibration is tracked; None: none.
+    index : int or None
+        This mode's column in `participation` (it gets no kick).
+    energy_correction : bool
+        Take the kinetic energy of each kick from this mode's coordinate.
+
+    Notes
+    -----
+    **Residual vibration.** The structure's velocity is continuous, but the
+    path's tangent jumps from ``g_P`` to ``g_P'`` at a switch; ``q' = u^T M x'``
+    is continuous (both tangents have ``u^T M g = 1``) and the remainder
+    ``(g_P - g_P') q'`` rings in the other modes: in those faster than this
+    one, which follow the quasi-static path between switches (a slower mode
+    cannot follow it within a half-swing and is given no kick). Their
+    stuck-modal velocities are, with ``U^T M K_s^-1 = Lambda^-1 U^T``::
+
+        delta a_k' = q' sum_(j) phi_jk (z_P,j - z_P',j) / omega_k^2
+
+    :meth:`half_swing` returns these kicks; with `energy_correction` their
+    kinetic energy ``sum_k delta a_k'^2 / 2`` is taken from the mapped mode
+    (``q'^2`` reduced by it), so the map does not count it twice.
     """
 
-    def __init__(self, structure, elements, shape, omega_squared, flexibility):
+    def __init__(self, structure, elements, shape, omega_squared, flexibility, participation=None, eigenvalues=None,
+                 index=None, energy_correction=True):
         self.structure = structure
         self.b = elements.connections
         self.kd = elements.stiffness
@@ -91,6 +115,17 @@ class ModePushover:
         self.mass_u = structure.mass @ self.u
         self.zero = 1e-13 * self.omega_squared
         self._segments = {}
+        # residual vibration of the other stuck modes launched at the switches (see `half_swing`)
+        self.kick_matrix = None
+        if participation is not None:
+            self.kick_matrix = participation / np.asarray(eigenvalues, dtype=float)[None, :]  # Phi Lambda^-1
+            self.kick_matrix = np.array(self.kick_matrix)
+            # only modes faster than this one ring after a switch; slower ones cannot follow the quasi-static
+            # redistribution within a half-swing and get no kick
+            self.kick_matrix[:, np.asarray(eigenvalues, dtype=float) <= self.omega_squared] = 0.0
+            if index is not None:
+                self.kick_matrix[:, index] = 0.0
+        self.energy_correction = energy_correction
 
     # -- state ------------------------------------------------------------------
     def start(self, displacement, sliders):
@@ -143,6 +178,8 @@ class ModePushover:
         Returns a :class:`HalfSwing`, or None if the state is an equilibrium of
         the pattern (``lambda = 0``: no motion). ``duration`` is inf if the
         motion creeps to an equilibrium without turning (over-damped mode).
+        The residual-vibration kicks of the half-swing are left in
+        ``self.kicks``: a list of ``(local time, modal velocity kicks)``.
         """
         lam = state["lam"]
         if lam == 0.0:
@@ -159,6 +196,8 @@ class ModePushover:
         duration = 0.0
         friction = 0.0
         viscous = 0.0
+        kicks = []
+        previous = None
         for _ in range(4 * n + 4):
             for _ in range(n + 1):  # stick the slipping joints whose stretch turns back
                 s, z, kappa, rate = self._segment(slipping)
@@ -170,6 +209,16 @@ class ModePushover:
                 slipping[idx] = False
             else:
                 raise RuntimeError("swing map: no consistent set of slipping joints on a pushover path")
+            if previous is not None and self.kick_matrix is not None and velocity != 0.0:
+                change = np.zeros(n)
+                change[previous[0]] += previous[1]
+                change[s] -= z
+                kick = velocity * (change @ self.kick_matrix)
+                kicks.append((duration, kick))
+                if self.energy_correction:
+                    left = velocity * velocity - float(kick @ kick)
+                    velocity = math.copysign(math.sqrt(left), velocity) if left > 0.0 else 0.0
+            previous = (s, z)
             phase = Phase(1.0, self.damping, kappa, kappa * q - lam, q, velocity, self.zero)
             t_turn = phase.turning_time()
             if math.isfinite(t_turn):
@@ -226,4 +275,5 @@ class ModePushover:
         state["q"] = q
         state["lam"] = lam
         joints = np.unique(self.owner[slipped]).size
+        self.kicks = kicks
         return HalfSwing((duration, joints, friction, viscous))

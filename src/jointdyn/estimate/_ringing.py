@@ -177,13 +177,16 @@ class StuckModes:
             lo, hi = (lo, mid) if holds(mid) else (mid, hi)
         return hi
 
-    def first_slip(self, ring: Ringing, t_stop: float):
+    def first_slip(self, ring: Ringing, t_stop: float, allowance: float = 0.0, grace=None):
         """First time in ``(t0, t_stop]`` at which a joint may reach its slip force, or None (time).
 
         Sampled search of the closed form (see the module docstring); the
         contributions of the neglected and left-out modes are added to the
         force as a bound, so "may": a returned time is where the force plus
-        that bound reaches the slip force.
+        that bound exceeds the slip force by more than `allowance` times
+        it (a slip of more than ``allowance x_crit``; 0: any slip).
+        ``grace = (elements, duration)`` leaves those elements out of the
+        search until ``t0 + duration``.
         """
         if t_stop <= ring.t0:
             return None
@@ -196,7 +199,7 @@ class StuckModes:
         force_off = elements.slip_force - margin  # |f_j(x_off)|
         signed_off = elements.stiffness * (elements.connections @ ring.offset - ring.sliders)
         if keep.size == 0:
-            return None if np.all(force_off + slack <= elements.slip_force) else ring.t0
+            return None if np.all(force_off + slack <= (1.0 + allowance) * elements.slip_force) else ring.t0
         weights = elements.stiffness[:, None] * self.participation[:, keep]
         fastest = float(np.max(np.where(self.underdamped[keep], self.omega_d[keep], self.omega_n[keep])))
         step = 2.0 * math.pi / (SAMPLES_PER_PERIOD * fastest)
@@ -210,7 +213,10 @@ class StuckModes:
             tau = np.minimum(k * step, span)
             a, _ = modal_history(self, keep, ring, tau)
             force = signed_off[:, None] + weights @ a
-            gap = elements.slip_force[:, None] - np.abs(force) - slack[:, None]
+            gap = (1.0 + allowance) * elements.slip_force[:, None] - np.abs(force) - slack[:, None]
+            if grace is not None:
+                waived, duration = grace
+                gap[np.ix_(waived, np.flatnonzero(tau <= duration))] = elements.slip_force[waived][:, None]
             if previous is not None:
                 gap_full = np.column_stack([previous, gap])
                 tau_full = np.concatenate([[tau[0] - step], tau])

@@ -86,6 +86,9 @@ AUTO_ALL_MODES_LIMIT = 50
 #: Up to this many DOF every stuck mode enters the ringing; above, the lowest :data:`RINGING_MODES`.
 FULL_BASIS_LIMIT = 600
 RINGING_MODES = 60
+#: A slip found in a stuck ringing counts (sends the estimate to the reference route) if the joint's force would
+#: exceed its slip force by more than this fraction of it: a slip of more than this fraction of x_crit.
+SLIP_TOLERANCE = 0.05
 #: A joint whose force is within this fraction of its slip force counts as at the limit.
 _AT_LIMIT = 1e-9
 
@@ -108,6 +111,10 @@ class SwingMap:
     energy_share : float
         Fraction of the release's modal energy, in (0, 1], from which a mode
         gets its own pushover map (the most energetic mode always does).
+    energy_correction : bool
+        Take the kinetic energy of the residual vibration launched at each
+        switch of a pushover path from the mapped mode (default True; see
+        :class:`~jointdyn.estimate._pushover.ModePushover`).
     max_swings : int
         Safety limit on the mapped half-swings, >= 1.
     """
@@ -116,6 +123,7 @@ class SwingMap:
     dofs: object = None
     route: str = "auto"
     energy_share: float = 0.05
+    energy_correction: bool = True
     max_swings: int = 100_000
     name = "swing-map"
 
@@ -130,6 +138,8 @@ class SwingMap:
         share = _validate.positive("energy_share", self.energy_share)
         if share > 1.0:
             raise ValueError(f"`energy_share` must be at most 1, got {share}")
+        if not isinstance(self.energy_correction, bool):
+            raise TypeError(f"`energy_correction` must be True or False, got {self.energy_correction!r}")
         if isinstance(self.max_swings, bool) or not isinstance(self.max_swings, (int, np.integer)) or self.max_swings < 1:
             raise ValueError(f"`max_swings` must be an integer >= 1, got {self.max_swings!r}")
         if self.dofs is not None and not isinstance(self.dofs, str):
@@ -258,19 +268,19 @@ class _MultiDof:
             if modes.certified_after(ring0, 0.0) == 0.0:
                 return self._stuck(ring0, "no joint can slip: the modal certificate holds at the release")
             if not np.any(at_limit):
-                slip = modes.first_slip(ring0, self.t_end)
+                slip = modes.first_slip(ring0, self.t_end, SLIP_TOLERANCE)
                 if slip is None:
                     return self._stuck(ring0, "no joint slips at the release and the stuck response reaches no "
                                               "slip force up to t_end")
                 reason = f"dynamic slip: no joint slips at the release, one reaches its slip force at t = {slip:.6g}"
                 if forced == "auto":
-                    return self._reference(reason)
+                    return self._reference(reason, slip)
                 warnings.warn(f"swing map forced although {reason}; the map does not see it", stacklevel=4)
             result = self._map(ring0)
             if result is not None:
                 return result
-            return self._reference(self._late_slip_reason)
-        return self._reference("route 'reference' asked for")
+            return self._reference(self._late_slip_reason, self._late_slip_time)
+        return self._reference("route 'reference' asked for", 0.0)
 
     def _rows_info(self):
         return self.values[: self.n_rows], self.shapes[:, : self.n_rows]
@@ -296,13 +306,22 @@ class _MultiDof:
         main = runs[dominant]
         if main["lock_in_time"] is not None:
             ring = self._lock_in_ringing(ring0, main, dominant)
-            if modes.certified_after(ring, self.t_end) is None:
-                slip = modes.first_slip(ring, self.t_end)
+            certified = modes.certified_after(ring, self.t_end)
+            if certified != ring.t0:
+                # the joints that end the last slipping half-swing at their slip force go on slipping a little
+                # under the residual vibration while the mode swings back (micro-slips the map does not follow):
+                # they are left out of the search for the first quarter period
+                elements = self.elements
+                force = elements.stiffness * (elements.connections @ main["lock_x"] - main["lock_y"])
+                waived = np.flatnonzero(np.abs(force) >= elements.slip_force * (1.0 - 1e-9))
+                quarter = 0.5 * math.pi / math.sqrt(self.values[dominant])
+                horizon = self.t_end if certified is None else certified
+                slip = modes.first_slip(ring, horizon, SLIP_TOLERANCE, grace=(waived, quarter))
                 if slip is not None:
                     reason = (f"dynamic slip after the lock-in: the stuck ringing from the map's lock-in state at "
                               f"t = {ring.t0:.6g} reaches a slip force at t = {slip:.6g}")
                     if method.route == "auto":
-                        self._late_slip_reason = reason
+                        self._late_slip_reason, self._late_slip_time = reason, slip
                         return None
                     warnings.warn(f"swing map forced although {reason}", stacklevel=5)
         else:
@@ -318,7 +337,7 @@ class _MultiDof:
                     times, values = np.concatenate([times, more_t]), np.concatenate([values, more_x])
             else:
                 t_switch = self.t_end if ring is None else ring.t0
-                times, values = modes.mode_extrema(k, ring0, t_switch)
+                times, values = self._vibration_extrema(k, ring0, main["kicks"], t_switch)
                 if ring is not None:
                     more_t, more_x = modes.mode_extrema(k, ring, self.t_end)
                     times, values = np.concatenate([times, more_t]), np.concatenate([values, more_x])
@@ -333,27 +352,68 @@ class _MultiDof:
     def _lock_in_ringing(self, ring0, main, dominant):
         """The stuck motion after the lock-in of the dominant mode's map.
 
-        The dominant mode starts at rest from the map's turning point; every
-        other mode carries on with the displacement and velocity of its stuck
-        ringing from the release at that time (about the new offset): the
-        remaining modal amplitudes the no-slip certificate and the slip search
-        are applied to.
+        The dominant mode starts at rest from the map's turning point. Every
+        other mode ``k`` has the map's quasi-static content at the lock-in,
+        ``u_k^T M x_lock``, plus its vibration: the stuck ringing from the
+        release (the map held that mode at its release value ``y_k0``, so the
+        ringing about the release offset minus ``y_k0`` is added) and the
+        residual vibration the map's switches launched
+        (:class:`~jointdyn.estimate._pushover.ModePushover`, *Notes*). These
+        remaining modal amplitudes and phases are what the no-slip
+        certificate and the slip search are applied to.
         """
         modes = self.modes
         t_lock = main["lock_in_time"]
         ring = modes.ringing(t_lock, main["lock_x"], np.zeros_like(self.x0), main["lock_y"])
-        others = np.array([k for k in range(len(self.values)) if k != dominant], dtype=int)
-        if others.size:
-            a, v = _ringing.modal_history(modes, others, ring0, [t_lock])
-            ring.a[others] = a[:, 0] + ring0.modal_offset[others] - ring.modal_offset[others]
-            ring.adot[others] = v[:, 0]
+        a, v = self._vibration_state(ring0, main["kicks"], t_lock)
+        held = self.shapes.T @ self.structure.mass @ self.x0  # y_k0
+        correction = ring0.modal_offset + a - held
+        others = np.arange(len(self.values)) != dominant
+        ring.a[others] += correction[others]
+        ring.adot[others] = v[others]
         return ring
+
+    def _vibration_state(self, ring0, kicks, t):
+        """Modal displacement (about the release offset) and velocity of the release ringing plus the kicks at `t`."""
+        modes = self.modes
+        every = np.arange(len(self.values))
+        state = _ringing.Ringing(0.0, ring0.offset, ring0.modal_offset, ring0.a.copy(), ring0.adot.copy(), 0.0,
+                                 ring0.sliders)
+        for t_kick, kick in kicks:
+            if t_kick > t:
+                break
+            a, v = _ringing.modal_history(modes, every, state, [t_kick - state.t0])
+            state = _ringing.Ringing(t_kick, ring0.offset, ring0.modal_offset, a[:, 0], v[:, 0] + kick, 0.0,
+                                     ring0.sliders)
+        a, v = _ringing.modal_history(modes, every, state, [t - state.t0])
+        return a[:, 0], v[:, 0]
+
+    def _vibration_extrema(self, k, ring0, kicks, t_stop):
+        """Extrema of mode `k` up to `t_stop`: its release ringing with the map's kicks added as they come."""
+        modes = self.modes
+        one = np.array([k])
+        state = _ringing.Ringing(0.0, ring0.offset, ring0.modal_offset, ring0.a.copy(), ring0.adot.copy(), 0.0,
+                                 ring0.sliders)
+        times, values = [], []
+        for t_kick, kick in kicks + [(t_stop, None)]:
+            t_kick = min(t_kick, t_stop)
+            piece_t, piece_x = modes.mode_extrema(k, state, t_kick)
+            times.append(piece_t)
+            values.append(piece_x)
+            if kick is None or t_kick >= t_stop:
+                break
+            a, v = _ringing.modal_history(modes, one, state, [t_kick - state.t0])
+            new_a, new_v = state.a.copy(), state.adot.copy()
+            new_a[k], new_v[k] = a[0, 0], v[0, 0] + kick[k]
+            state = _ringing.Ringing(t_kick, ring0.offset, ring0.modal_offset, new_a, new_v, 0.0, ring0.sliders)
+        return np.concatenate(times), np.concatenate(values)
 
     def _mode_map(self, k: int) -> dict:
         """The pushover map of mode `k` from the release: extrema, swings, lock-in state."""
-        push = ModePushover(self.structure, self.elements, self.shapes[:, k], self.values[k], self.modes.flexibility)
+        push = ModePushover(self.structure, self.elements, self.shapes[:, k], self.values[k], self.modes.flexibility,
+                            self.modes.participation, self.values, k, self.method.energy_correction)
         state = push.start(self.x0, self.sliders0.copy())
-        times, values, swings, states = [], [], [], []
+        times, values, swings, states, kicks = [], [], [], [], []
         t = 0.0
         lock = None
         for _ in range(self.method.max_swings):
@@ -373,6 +433,7 @@ class _MultiDof:
             if t + duration > self.t_end:
                 state = before
                 break
+            kicks += [(t + local, kick) for local, kick in push.kicks]
             t += duration
             times.append(t)
             values.append(state["q"])
@@ -382,7 +443,8 @@ class _MultiDof:
             raise RuntimeError(f"swing map: more than {self.method.max_swings} slipping half-swings of mode {k + 1} "
                                f"before t_end = {self.t_end}; raise `max_swings`")
         return {"times": np.array(times), "values": np.array(values), "swings": tuple(swings), "lock_in_time": lock,
-                "lock_x": push.displacement(state), "lock_y": state["y"].copy(), "turning_states": states}
+                "lock_x": push.displacement(state), "lock_y": state["y"].copy(), "turning_states": states,
+                "kicks": kicks}
 
     def _map_dof_extrema(self, main, ring):
         """Tracked DOFs: their values at the map's turning points, then the extrema of the stuck ringing."""
@@ -401,7 +463,13 @@ class _MultiDof:
         return tuple(out)
 
     # -- the reference route -------------------------------------------------------------------
-    def _reference(self, reason):
+    def _reference(self, reason, hint):
+        """The reference route: the reference integrator up to a certified time, then the stuck ringing.
+
+        The first span is two stuck periods past `hint` (the time of the slip
+        that sent the estimate here), doubled until the state at its end
+        passes the no-slip test (certificate, else the slip search).
+        """
         from jointdyn.modes import lowest_stuck_period
         from jointdyn.simulate import Exact, StuckModal, simulate
 
@@ -409,7 +477,7 @@ class _MultiDof:
         n = structure.n_dof
         integrator = Exact() if n <= EXACT_DOF_LIMIT else StuckModal(n_modes=None if n <= 300 else 40)
         shapes = self.shapes[:, : self.n_rows]
-        t_stop = min(self.t_end, 2.0 * lowest_stuck_period(structure))
+        t_stop = min(self.t_end, hint + 2.0 * lowest_stuck_period(structure))
         while True:
             response = simulate(self.model, t_stop, method=integrator, output_times=[t_stop], modes=shapes,
                                 extrema_dofs=[int(i) for i in self.tracked])
@@ -417,9 +485,10 @@ class _MultiDof:
             sliders = np.array(response.final_sliders)
             ring = self.modes.ringing(t_stop, x, v, sliders)
             done = t_stop >= self.t_end
-            if not done and (self.modes.certified_after(ring, self.t_end) is not None
-                             or self.modes.first_slip(ring, self.t_end) is None):
-                done = True
+            if not done:
+                certified = self.modes.certified_after(ring, self.t_end)
+                horizon = self.t_end if certified is None else certified
+                done = self.modes.first_slip(ring, horizon, SLIP_TOLERANCE) is None
             if done:
                 break
             t_stop = min(2.0 * t_stop, self.t_end)
