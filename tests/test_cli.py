@@ -319,3 +319,27 @@ def test_bench_and_demo_know_the_backbone_sections():
     parser = cli.build_parser()
     assert parser.parse_args(["bench", "--sections", "backbone"]).sections == ["backbone"]
     assert parser.parse_args(["demo", "backbones"]).example == "backbones"
+
+
+def test_estimate_swing_map_json_and_plot(tmp_path, capsys):
+    path, plot = tmp_path / "map.json", tmp_path / "map.png"
+    code, out, err = run(capsys, "estimate", SDF, "--method", "swing-map", "--t-end", "60", "--json", path,
+                         "--plot", plot)
+    assert code == 0, err
+    assert "swing-map (single-dof)" in out
+    data = json.loads(path.read_text())
+    assert {"method", "extrema", "rest_position", "lock_in_time", "swings", "wall_time_s"} <= set(data)
+    assert data["method"] == "swing-map" and set(data["extrema"]) == {"x1"}
+    assert all(set(swing) == {"t", "amplitude", "slipping"} for swing in data["swings"])
+    assert plot.stat().st_size > 1000
+    path = tmp_path / "two.json"
+    code, out, err = run(capsys, "estimate", TWO_DOF, "--method", "swing-map", "--dofs", "x1", "--t-end", "30",
+                         "--json", path)
+    assert code == 0, err
+    data = json.loads(path.read_text())
+    assert set(data["extrema"]) == {"x1"} and "mode 1" in data["modal_extrema"]
+
+
+def test_estimate_dofs_is_refused_for_the_averaging_methods(capsys):
+    code, out, err = run(capsys, "estimate", SDF, "--method", "half-cycle", "--dofs", "x1")
+    assert code == 2 and "`--dofs` does not apply" in err

@@ -443,7 +443,7 @@ def test_appendix_truncated_modes_are_the_lowest_of_the_full_set():
 # -- the estimate() driver ----------------------------------------------------
 def test_estimate_runs_one_method_on_any_number_of_dof():
     model = Model(paper_structure(), [1.0, -1.0])
-    assert {"half-cycle", "amplitude-averaging"} <= set(METHODS)
+    assert {"half-cycle", "amplitude-averaging", "backbone", "swing-map"} <= set(METHODS)
     default = estimate(model, 50.0)
     explicit = AmplitudeAveraging().estimate(model, 50.0)
     by_name = estimate(model, 50.0, method="amplitude-averaging")

@@ -255,9 +255,9 @@ def test_truss_lock_in_and_offset_against_stuck_modal():
     model = build_truss(spec).model
     t_end = 6 * lowest_stuck_period(model.structure)
     comparison = compare(model, t_end, methods=(SwingMap(n_modes=2, route="map"),), reference="stuck-modal", dofs=[])
-    result = comparison.results["swing-map"]
+    result = comparison.results["swing-map (map)"]  # a forced route is the result's variant
     assert result.route == "map" and result.lock_in_time is not None
-    row = next(r for r in comparison.rows if r.method == "swing-map" and r.label == "mode 1")
+    row = next(r for r in comparison.rows if r.method == "swing-map (map)" and r.label == "mode 1")
     assert row.rest_error <= 0.05 and row.plateau_error <= 0.05 and row.envelope_error <= 0.05
     reference = comparison.results["stuck-modal"]
     assert result.lock_in_time == pytest.approx(max(e.time for e in reference.events), rel=0.5)

@@ -9,7 +9,12 @@ against the exact event-driven integrator:
   whose extrema error ``max_k |x_k - x_k,exact| / |x0|`` is at most the
   requested tolerance (1e-6 by default); its time at that step is compared;
 - estimates are timed as they run, their accuracy is the swing-amplitude
-  error of :mod:`jointdyn.compare`.
+  error of :mod:`jointdyn.compare`;
+- the ``swing-map`` section measures the swing map against the targets of
+  its issue (single-DOF grid, chains, trusses): extrema, rest position, the
+  designer's measures (t50, t20, rest offset, lock-in plateau) and the modal
+  envelope, against exact (stuck-modal for the trusses), beside AA and
+  Half-Cycle.
 """
 
 from __future__ import annotations
@@ -370,7 +375,7 @@ def scaling_rows(out=None, periods: float = 1.0, progress=None) -> tuple[list[Ro
     return rows, data
 
 
-def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"),
+def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed", "swing-map"),
         progress=False) -> Path:
     """Run the chosen benchmark sections, print the table and write ``benchmark.md`` into `out`."""
     import platform
@@ -384,7 +389,8 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
 
     counts = {"single-dof": len(examples.FIGURE_2_EPS), "two-dof": 1, "truss": 3, "agreement": len(AGREEMENT_CASES),
               "scaling": len(SCALING_CHAINS) + len(SCALING_TRUSSES), "backbone": benchmark_backbone.N_STEPS,
-              "speed": sum(steps for _, steps in benchmark_speed.PARTS)}
+              "speed": sum(steps for _, steps in benchmark_speed.PARTS),
+              "swing-map": len(SWING_GRID_EPS) * len(SWING_GRID_B0_STAR) + len(SWING_CASES)}
     rows = []
     with tqdm(total=sum(counts[s] for s in sections), desc="bench", disable=None if progress else True,
               file=sys.stderr, leave=False) as bar:
@@ -394,7 +400,8 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
                    "agreement": lambda: agreement_rows(progress=bar.update),
                    "scaling": lambda: scaling_rows(out, progress=bar.update)[0],
                    "backbone": lambda: benchmark_backbone.backbone_rows(progress=bar.update),
-                   "speed": lambda: benchmark_speed.speed_rows(progress=bar.update)}
+                   "speed": lambda: benchmark_speed.speed_rows(progress=bar.update),
+                   "swing-map": lambda: swing_map_rows(progress=bar.update)}
         for section in sections:
             new_rows = runners[section]()
             rows += new_rows
@@ -405,3 +412,271 @@ def run(out, sections=("single-dof", "two-dof", "truss", "agreement", "scaling",
     path.write_text(f"# jointdyn benchmark\n\nMachine: {machine}.\n\n```\n{table}\n```\n"
                     + ("\n![scaling](scaling.png)\n" if "scaling" in sections else ""), encoding="utf-8")
     return path
+
+
+# --------------------------------------------------------------------------------------------
+# the swing map (issue targets)
+# --------------------------------------------------------------------------------------------
+#: The single-DOF grid of the swing-map section (Fig. 2 normalisation, c = 0.02).
+SWING_GRID_EPS = (0.1, 0.3, 0.5, 0.7, 0.9)
+SWING_GRID_B0_STAR = (1.5, 3.0, 6.0, 12.0)
+#: Modes holding at least this share of the release's modal energy are "excited" (their measures are reported).
+EXCITED_SHARE = 0.05
+
+
+def _ground_chain(n_dof: int = 6, joints_at=(0, 2, 4), initial_displacement=None):
+    """A fixed-free chain of unit masses and springs with Jenkins joints (k_d = 0.5, slip force 0.2) from
+    chosen masses to ground, dampers of 0.01 to ground; released from a tip ramp of 3 by default."""
+    from jointdyn.joints.jenkins import JenkinsJoint
+    from jointdyn.structure import Model, Structure
+
+    n = n_dof
+    stiffness = np.zeros((n, n))
+    for i in range(n):
+        b = np.zeros(n)
+        b[i] = 1.0
+        if i:
+            b[i - 1] = -1.0
+        stiffness += np.outer(b, b)
+    connections = np.zeros((len(joints_at), n))
+    connections[np.arange(len(joints_at)), list(joints_at)] = 1.0
+    joints = tuple(JenkinsJoint(f"J{i + 1}", 0.5, 0.2) for i in joints_at)
+    structure = Structure(np.eye(n), stiffness, 0.01 * np.eye(n), joints, connections,
+                          name=f"chain, {n} DOF, joints to ground at {[i + 1 for i in joints_at]}")
+    x0 = 3.0 * np.arange(1, n + 1) / n if initial_displacement is None else np.asarray(initial_displacement, float)
+    return Model(structure, x0)
+
+
+def _dynamic_slip_chain():
+    """The ground chain with joints at masses 2, 4, 6, released from the static shape of a load on mass 3
+    scaled so that the most loaded joint is at 95% of its slip force: no joint slips at the release, but the
+    modes add up to a slip at about half a period."""
+    base = _ground_chain(6, (1, 3, 5), np.zeros(6))
+    load = np.zeros(6)
+    load[2] = 1.0
+    x = np.linalg.solve(base.structure.stuck_stiffness(), load)
+    forces = 0.5 * (base.structure.connections @ x)
+    from dataclasses import replace
+
+    return replace(base, initial_displacement=x * 0.95 * 0.2 / float(np.max(np.abs(forces))))
+
+
+#: (label, model builder, reference integrator) of the multi-DOF rows.
+SWING_CASES = (
+    ("chain 6 DOF, joints between masses", lambda: examples.chain(n_dof=6, joints_at=(1, 3, 5)), "exact"),
+    ("chain 6 DOF, joints to ground", lambda: _ground_chain(), "exact"),
+    ("chain 6 DOF, joints to ground, dynamic slip", _dynamic_slip_chain, "exact"),
+    ("truss 4 bays, 600 N", lambda: _truss(4, 4, tip_load=600.0), "stuck-modal"),
+    ("truss 8 bays, 300 N", lambda: _truss(8, 8, tip_load=300.0), "stuck-modal"),
+    ("default truss", examples.truss, "stuck-modal"),
+)
+
+
+def _worst(values):
+    values = [v for v in values if v is not None]
+    return max(values, key=abs) if values else None
+
+
+def _fmt_pct(value) -> str:
+    if value is None:
+        return "n/a"
+    return "one of the two not reached" if not np.isfinite(value) else f"{100 * value:+.0f}%"
+
+
+def _fmt(value) -> str:
+    return "n/a" if value is None else f"{value:.3f}"
+
+
+def swing_map_sdf_rows(progress=None) -> list[Row]:
+    """Single-DOF grid: extrema, rest position, t50 / t20 of the swing map, AA and Half-Cycle against exact, and
+    the swing map's time per estimate; the undamped grid to round-off."""
+    from jointdyn import decay
+    from jointdyn.estimate import SwingMap
+    from jointdyn.modes import default_t_end
+
+    methods = {"swing-map": SwingMap(), "amplitude-averaging": AmplitudeAveraging(), "half-cycle": HalfCycle()}
+    worst = {name: {"extremum": 0.0, "rest": 0.0, "t50": 0.0, "t20": 0.0} for name in methods}
+    times = {name: [] for name in methods}
+    undamped = 0.0
+    for eps in SWING_GRID_EPS:
+        for b0_star in SWING_GRID_B0_STAR:
+            model = examples.single_dof(eps, b0=b0_star)
+            t_end = default_t_end(model.structure)
+            exact = simulate(model, t_end)
+            ref = exact.extrema[0]
+            ref_rest = float(exact.rest_position[0]) if exact.rest_position is not None else 0.0
+            ref_measures = decay.designer_measures(ref, b0_star, ref_rest)
+            best = interleaved_best({name: (lambda m=m: m.estimate(model, t_end), 20) for name, m in methods.items()})
+            for name, method in methods.items():
+                result = method.estimate(model, t_end)
+                times[name].append(best[name])
+                got = result.extrema[0]
+                n = min(20, len(ref), len(got))
+                w = worst[name]
+                w["extremum"] = max(w["extremum"], float(np.max(np.abs(got.values[:n] - ref.values[:n]))) / b0_star)
+                rest = getattr(result, "rest_position", None)
+                rest = 0.0 if rest is None else float(rest[0])
+                w["rest"] = max(w["rest"], abs(rest - ref_rest) / b0_star)
+                mine = decay.designer_measures(got, b0_star, rest)
+                for key in ("t50", "t20"):
+                    a, b = getattr(mine, key), getattr(ref_measures, key)
+                    error = np.inf if (a is None) != (b is None) else 0.0 if a is None else abs(a / b - 1.0)
+                    w[key] = max(w[key], error)
+            free = examples.single_dof(eps, b0=b0_star, damping=0.0)
+            e_free, m_free = simulate(free, 40.0).extrema[0], SwingMap().estimate(free, 40.0).extrema[0]
+            n = min(len(e_free), len(m_free))
+            undamped = max(undamped, float(np.max(np.abs(e_free.values[:n] - m_free.values[:n]))) / b0_star,
+                           np.inf if len(e_free) != len(m_free) else 0.0)
+            if progress:
+                progress()
+    case = f"SDF grid eps {SWING_GRID_EPS[0]:g}-{SWING_GRID_EPS[-1]:g}, B0* {SWING_GRID_B0_STAR[0]:g}-" \
+           f"{SWING_GRID_B0_STAR[-1]:g}, c=0.02"
+    rows = []
+    for name in methods:
+        w = worst[name]
+        ok = name == "swing-map"
+        rows.append(Row(case, f"{name}: max extremum err (20)", float(np.median(times[name])),
+                        f"{w['extremum']:.2e} x0", "", "<= 0.01" if ok else "", _met(ok, w["extremum"] <= 0.01)))
+        rows.append(Row(case, f"{name}: rest position err", float("nan"), f"{w['rest']:.2e} x0", "",
+                        "<= 0.005" if ok else "", _met(ok, w["rest"] <= 0.005)))
+        worst_t = max(w["t50"], w["t20"])
+        rows.append(Row(case, f"{name}: t50, t20 err", float("nan"), f"{100 * w['t50']:.2g}%, {100 * w['t20']:.2g}%",
+                        "", "within 2%" if ok else "", _met(ok, worst_t <= 0.02)))
+    median, top = float(np.median(times["swing-map"])), float(np.max(times["swing-map"]))
+    rows.append(Row(case, "swing-map: time per estimate", median, f"median of {len(times['swing-map'])}, max "
+                    f"{top * 1e6:.0f} us", f"AA median {np.median(times['amplitude-averaging']) * 1e6:.0f} us",
+                    "<= 100 us", "yes" if median <= 1e-4 else "no"))
+    rows.append(Row(f"SDF grid, c=0", "swing-map: every extremum", float("nan"), f"{undamped:.1e} x0", "",
+                    "exact to 1e-10", "yes" if undamped <= 1e-10 else "no"))
+    return rows
+
+
+def _met(applies: bool, ok: bool) -> str:
+    return ("yes" if ok else "no") if applies else ""
+
+
+def swing_map_case_rows(label, build, reference, progress=None) -> list[Row]:
+    """One multi-DOF case: swing map (auto route and the map forced), AA and Half-Cycle against the reference.
+
+    Measures over the excited modes (at least :data:`EXCITED_SHARE` of the release's modal energy), worst
+    case: t50 / t20 relative errors, rest offset and lock-in plateau errors and the modal envelope error
+    (over ``||y0||``); the swing map's wall time against the reference's over 20 first-mode periods.
+    """
+    from jointdyn.estimate import SwingMap
+
+    model = build()
+    structure = model.structure
+    period, _ = first_mode(model)
+    t_end = 20 * period
+    big = structure.n_dof > 50
+    averaging = AmplitudeAveraging(n_modes=10) if big else AmplitudeAveraging()
+    half = HalfCycle(n_modes=10) if big else HalfCycle()
+    maps = (SwingMap(n_modes=10) if big else SwingMap(), SwingMap(n_modes=10, route="map") if big
+            else SwingMap(route="map"))
+    comparison = _quiet_compare(model, t_end, (*maps, averaging, half), reference)
+    ref_result = comparison.results[reference]
+    auto = comparison.results["swing-map"]
+    values, shapes = stuck_modes(structure)
+    from jointdyn.modes import align_repeated
+
+    shapes = align_repeated(values, shapes, structure.mass, model.initial_displacement)
+    y0 = shapes.T @ structure.mass @ model.initial_displacement
+    energy = 0.5 * values * y0**2
+    excited = {f"mode {k + 1}" for k in np.flatnonzero(energy >= EXCITED_SHARE * energy.sum()) if k < 10}
+    case = f"{label} ({structure.n_dof} DOF/{structure.n_joints} J)"
+    rows = []
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="swing map forced")
+        t_map = {key: best_time(lambda m=m: m.estimate(model, t_end), repeat=3)[0]
+                 for key, m in zip(("swing-map", "swing-map (map)"), maps)}
+    for key in ("swing-map", "swing-map (map)", averaging_key(comparison), half_key(comparison)):
+        picked = [row for row in comparison.rows if row.method == key and row.label in excited]
+        if not picked:
+            continue
+        t50 = _worst(_time_error(row.t50, row.t50_reference) for row in picked)
+        t20 = _worst(_time_error(row.t20, row.t20_reference) for row in picked)
+        rest = max(row.rest_error for row in picked)
+        plateau = _worst(row.plateau_error for row in picked)
+        envelope = max(row.envelope_error for row in picked)
+        swing = key.startswith("swing-map")
+        ok_t = abs(t50) <= 0.10 and abs(t20) <= 0.10
+        ok_r = rest <= 0.05 and plateau is not None and plateau <= 0.05
+        result = comparison.results[key]
+        route = f" [{result.route}]" if swing else ""
+        wall = t_map.get(key, result.wall_time_s)
+        ratio = ref_result.wall_time_s / wall
+        rows.append(Row(case, f"{key}{route}: t50, t20", wall, f"{_fmt_pct(t50)}, {_fmt_pct(t20)}",
+                        f"{ratio:.1f}x faster than {reference}", "within 10%" if swing else "", _met(swing, ok_t)))
+        rows.append(Row(case, f"{key}: rest offset, plateau", float("nan"), f"{rest:.3f}, {_fmt(plateau)} of y0",
+                        "", "within 0.05" if swing else "", _met(swing, ok_r)))
+        rows.append(Row(case, f"{key}: modal envelope err", float("nan"), f"{envelope:.3f} ||y0||", "",
+                        "<= 0.05" if swing else "", _met(swing, envelope <= 0.05)))
+    rows.append(Row(case, f"{reference} (reference), 20 T1", ref_result.wall_time_s,
+                    f"{len(ref_result.events)} events, last at {max((e.time for e in ref_result.events), default=0):.3g}"
+                    f" (lock-in), swing map: {auto.lock_in_time if auto.lock_in_time is None else f'{auto.lock_in_time:.3g}'}",
+                    f"excited: {', '.join(sorted(excited))}"))
+    if label == "default truss":
+        for key, wall in t_map.items():
+            ratio = ref_result.wall_time_s / wall
+            rows.append(Row(case, f"{key}: speed", wall, f"route {comparison.results[key].route}",
+                            f"{ratio:.1f}x faster than stuck-modal, 20 T1", ">= 20x", "yes" if ratio >= 20 else "no"))
+    if progress:
+        progress()
+    return rows
+
+
+def _time_error(value, reference) -> float:
+    """``t / t_ref - 1``; 0 if neither reaches the level within 20 periods, inf if only one does."""
+    if value is None and reference is None:
+        return 0.0
+    if value is None or reference is None:
+        return np.inf
+    return value / reference - 1.0
+
+
+def averaging_key(comparison) -> str:
+    return next(key for key in comparison.results if key.startswith("amplitude-averaging"))
+
+
+def half_key(comparison) -> str:
+    return next(key for key in comparison.results if key.startswith("half-cycle"))
+
+
+def _quiet_compare(model, t_end, methods, reference):
+    """:func:`compare` with the forced-route warnings of the swing map silenced (they are the point here)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="swing map forced")
+        return compare(model, t_end, methods=methods, reference=reference, dofs=[])
+
+
+def swing_map_two_dof_rows() -> list[Row]:
+    """Time per estimate of the swing map on the paper's two-DOF system (target <= 1 ms), and its route."""
+    from jointdyn.estimate import SwingMap
+
+    rows = []
+    for x0 in ((1.0, -1.0), (0.0, 4.0)):
+        model = examples.two_dof(0.1, x0)
+        t_end = 150.0
+        for method in (SwingMap(), SwingMap(route="map")):
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="swing map forced")
+                wall, result = best_time(lambda: method.estimate(model, t_end), repeat=5)
+            key = result.key
+            rows.append(Row(f"2-DOF muN=0.1, x0={x0}", f"{key}: time per estimate", wall, f"route {result.route}", "",
+                            "<= 1 ms", "yes" if wall <= 1e-3 else "no"))
+    return rows
+
+
+def swing_map_rows(progress=None) -> list[Row]:
+    """The ``swing-map`` section: the issue's target table, measured."""
+    rows = swing_map_sdf_rows(progress)
+    rows += swing_map_two_dof_rows()
+    for label, build, reference in SWING_CASES:
+        rows += swing_map_case_rows(label, build, reference, progress)
+    return rows

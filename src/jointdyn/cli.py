@@ -34,10 +34,13 @@ CRITERIA = ("average-damping", "range", "first-swing", "friction-damping-ratio",
 #: Flags of the library options they set, for messages.
 _FLAGS = {"dt": "--dt", "n_modes": "--n-modes", "variant": "--modal-variant", "route": "--route",
           "tolerance": "--tolerance", "damping": "--damping", "max_steps": "--max-steps",
-          "max_extrema": "--max-extrema"}
+          "max_extrema": "--max-extrema", "dofs": "--dofs"}
 
 #: The backbone routes (:data:`jointdyn.backbone.METHODS`, named here so that parsing needs no import).
 BACKBONE_ROUTES = ("describing-function", "epmc", "qsma")
+
+#: The swing map's routes (:data:`jointdyn.estimate.swing_map.ROUTES`).
+SWING_MAP_ROUTES = ("auto", "map", "reference")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -210,8 +213,10 @@ def cmd_estimate(args) -> int:
     from jointdyn import estimate
 
     model = io.load_model(args.model)
+    dofs = None if args.dofs is None else _dof_names(args.dofs, model)
     method = _validate.configure(args.method, estimate.METHODS,
-                                 {"variant": args.modal_variant, "n_modes": args.n_modes, "route": args.route},
+                                 {"variant": args.modal_variant, "n_modes": args.n_modes, "route": args.route,
+                                  "dofs": dofs},
                                  "estimate", labels=_FLAGS)
     result = estimate.estimate(model, args.t_end, method=method)
     print(result.summary(model.name))
@@ -485,15 +490,18 @@ def build_parser() -> argparse.ArgumentParser:
     outputs(p)
     p.set_defaults(run=cmd_simulate)
 
-    p = sub.add_parser("estimate", help="Half-Cycle or Amplitude Averaging estimate")
+    p = sub.add_parser("estimate", help="Half-Cycle, Amplitude Averaging or swing-map estimate")
     p.add_argument("model")
-    p.add_argument("--method", choices=["half-cycle", "amplitude-averaging", "backbone"], required=True)
+    p.add_argument("--method", choices=["half-cycle", "amplitude-averaging", "backbone", "swing-map"], required=True)
     p.add_argument("--t-end", type=_positive, help=f"end time ({default_span})")
     p.add_argument("--modal-variant", choices=["physical", "appendix"],
                    help="how the modes of a multi-DOF model are found (default: physical)")
-    p.add_argument("--route", choices=BACKBONE_ROUTES,
-                   help="backbone: how each mode's backbone is computed (default: describing-function)")
+    p.add_argument("--route", choices=BACKBONE_ROUTES + SWING_MAP_ROUTES,
+                   help="backbone: how each mode's backbone is computed (default: describing-function); "
+                        "swing-map: auto (default), or force map or reference")
     p.add_argument("--n-modes", type=_positive_int, metavar="N", help="modes kept (default: all up to 50 DOF, else the lowest 10)")
+    p.add_argument("--dofs", metavar="NAMES", help="swing-map: also locate the extrema of these comma-separated DOFs "
+                   "(a single DOF is always tracked)")
     outputs(p)
     p.set_defaults(run=cmd_estimate)
 
@@ -590,8 +598,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="wall time and accuracy of every method, ratios measured in one run")
     p.add_argument("--out", default="jointdyn-bench", help="output folder (default: jointdyn-bench)")
     p.add_argument("--sections", nargs="+",
-                   choices=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"],
-                   default=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed"])
+                   choices=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed", "swing-map"],
+                   default=["single-dof", "two-dof", "truss", "agreement", "scaling", "backbone", "speed", "swing-map"])
     p.set_defaults(run=cmd_bench)
     return parser
 

@@ -44,7 +44,7 @@ from jointdyn.results import Comparison, Extrema, MethodError
 from jointdyn.simulate import simulate
 from jointdyn.structure import Model
 
-DEFAULT_METHODS = ("exact", "rk4", "half-cycle", "amplitude-averaging", "backbone")
+DEFAULT_METHODS = ("exact", "rk4", "half-cycle", "amplitude-averaging", "backbone", "swing-map")
 
 
 def swing_errors(reference: Extrema, other: Extrema, initial: float, period: float, scale: float | None = None):
@@ -78,13 +78,13 @@ def _swing_envelope(extrema: Extrema, initial: float):
 
 
 def default_methods(model: Model) -> tuple:
-    """Exact, RK4, Half-Cycle, AA and the backbone's slow flow; for several DOF, AA in both modal variants."""
+    """Exact, RK4, Half-Cycle, AA, the backbone's slow flow and the swing map; for several DOF, AA in both modal variants."""
     if model.structure.n_dof == 1:
         return DEFAULT_METHODS
     from jointdyn.estimate import AmplitudeAveraging
 
     return ("exact", "rk4", "half-cycle", AmplitudeAveraging(variant="appendix"), AmplitudeAveraging(variant="physical"),
-            "backbone")
+            "backbone", "swing-map")
 
 
 def compare(model: Model, t_end: float | None = None, methods=None, reference="exact", dofs="all") -> Comparison:
@@ -215,7 +215,8 @@ def _row(key, label, ref, other, initial, scale, period, env_t, env, wall_time, 
         return None if a is None or b is None else abs(a - b) / scale
 
     return replace(error, t50=mine.t50, t20=mine.t20, t50_error=relative(mine.t50, exact.t50),
-                   t20_error=relative(mine.t20, exact.t20), rest_offset=rest / scale,
+                   t20_error=relative(mine.t20, exact.t20), t50_reference=exact.t50, t20_reference=exact.t20,
+                   rest_offset=rest / scale,
                    rest_error=abs(rest - ref_rest) / scale,
                    first_swing=None if mine.first_swing is None else mine.first_swing / scale,
                    first_swing_error=difference(mine.first_swing, exact.first_swing),

@@ -35,15 +35,18 @@ def _figure_2(out: Path, sections: list, step):
         comparison = compare(model, FIGURE_2_T_END)
         exact = simulate(model, FIGURE_2_T_END, output_times=times)
         cases.append((f"eps = {eps:g} (B0* = {examples.FIGURE_2_B0:g})", exact,
-                      comparison.results["half-cycle"], comparison.results["amplitude-averaging"]))
+                      comparison.results["half-cycle"], comparison.results["amplitude-averaging"],
+                      comparison.results["swing-map"]))
         for row in comparison.rows:
             rows.append((f"{eps:g}", row.method, row.n_compared, f"{row.amplitude_error:.2e}",
-                         f"{row.amplitude_rms:.2e}", f"{row.time_error:.2e}", f"{row.wall_time_s * 1e3:.3f}",
-                         f"{row.speedup:.3g}"))
+                         f"{row.amplitude_rms:.2e}", f"{row.time_error:.2e}", *_measure_cells(row),
+                         f"{row.wall_time_s * 1e3:.3f}", f"{row.speedup:.3g}"))
         energy = comparison.results["exact"].energy
-        rows.append((f"{eps:g}", "exact: energy residual", "", f"{energy.relative_residual:.1e}", "", "", "", ""))
+        blank = ("",) * 5
+        rows.append((f"{eps:g}", "exact: energy residual", "", f"{energy.relative_residual:.1e}", "", "", *blank, "", ""))
         if exact.rest_position is not None:
-            rows.append((f"{eps:g}", "exact: rest position", "", f"{exact.rest_position[0]:.4f}", "", "", "", ""))
+            rows.append((f"{eps:g}", "exact: rest position", "", f"{exact.rest_position[0]:.4f}", "", "", *blank, "",
+                         ""))
         step()
     figures.save(figures.figure_2(cases), out / "figure_2.png")
     sections.append("## Fig. 2: free decay of the single-DOF system\n\n"
@@ -52,9 +55,22 @@ def _figure_2(out: Path, sections: list, step):
                     f"t_end = {FIGURE_2_T_END:g}.\n\n![Fig. 2](figure_2.png)\n\n"
                     "Errors are measured on swing amplitudes (half peak-to-peak, so a shifted rest position "
                     "does not count as error) relative to `B0`, and on extremum times relative to the stuck "
-                    "period; speed-up is the exact integrator's wall time over the method's.\n\n"
+                    "period; speed-up is the exact integrator's wall time over the method's. The designer's "
+                    "measures: `t50`, `t20` the times the amplitude about each method's own final rest position "
+                    "falls to 50% and 20% of its start (errors relative to exact's), the rest offset and the "
+                    "first half-swing's amplitude over `B0` (Half-Cycle and AA assume the rest at 0).\n\n"
                     + _table(rows, ["eps", "method", "swings", "max amp err", "rms amp err", "max time err",
+                                    "t50", "t50 err", "t20 err", "rest / B0", "1st swing / B0",
                                     "wall [ms]", "speed-up vs exact"]))
+
+
+def _measure_cells(row) -> tuple:
+    """Designer's measures of a comparison row: t50, t50 error, t20 error, rest offset, first swing."""
+    def pct(value):
+        return "n/a" if value is None else f"{100 * value:+.1f}%"
+
+    return ("n/a" if row.t50 is None else f"{row.t50:.4g}", pct(row.t50_error), pct(row.t20_error),
+            f"{row.rest_offset:+.3f}", "n/a" if row.first_swing is None else f"{row.first_swing:.3f}")
 
 
 def _figure_3(out: Path, sections: list):
@@ -220,10 +236,17 @@ def _modal_accuracy(sections: list, step):
         physical = comparison.results["amplitude-averaging (physical)"]
         slipping = [mode.label for mode in physical.modes if max(mode.b0_star.values()) > 1.0]
         wins[better] += 1
+        swing = comparison.results["swing-map"]
+        mapped = [row for row in comparison.rows if row.method == "swing-map"]
+        excited = _excited_rows(mapped, swing)
+        aa_excited = _excited_rows([row for row in comparison.rows if row.method.endswith("(physical)")], physical)
         rows.append((name, ", ".join(slipping) or "none", f"{summary['appendix'][0]:.3f}", f"{summary['appendix'][1]:.4f}",
                      f"{summary['physical'][0]:.3f}", f"{summary['physical'][1]:.4f}", better,
+                     f"{max(row.envelope_error for row in mapped):.3f}", swing.route,
+                     _worst_cell(aa_excited), _worst_cell(excited),
                      f"{exact.wall_time_s * 1e3:.1f}", f"{rk4.wall_time_s * 1e3:.1f}",
-                     f"{summary['physical'][2] * 1e3:.2f}", f"{exact.wall_time_s / summary['physical'][2]:.0f}"))
+                     f"{summary['physical'][2] * 1e3:.2f}", f"{swing.wall_time_s * 1e3:.2f}",
+                     f"{exact.wall_time_s / summary['physical'][2]:.0f}"))
         step()
     sections.append(
         "## Which modal variant is closer to exact integration\n\n"
@@ -233,9 +256,37 @@ def _modal_accuracy(sections: list, step):
         "event-driven integration, RK4 at its default step (1/200 of the shortest stuck period), and the "
         "physical modal AA.\n\n"
         + _table(rows, ["case", "modes that slip (B0* > 1)", "appendix max", "appendix mean rms", "physical max", "physical mean rms",
-                        "closer (mean rms)", "exact [ms]", "RK4 [ms]", "modal AA [ms]", "exact / AA"])
+                        "closer (mean rms)", "swing map max", "swing map route",
+                        "AA (physical): t50 / t20 err, rest err", "swing map: t50 / t20 err, rest err",
+                        "exact [ms]", "RK4 [ms]", "modal AA [ms]", "swing map [ms]", "exact / AA"])
         + f"\n\nThe physical variant is closer in {wins['physical']} of {len(rows)} cases, the appendix in "
-        f"{wins['appendix']}: neither is uniformly better on these cases.")
+        f"{wins['appendix']}: neither is uniformly better on these cases. The designer's measures are the worst "
+        "over the modes that hold at least 5% of the release's modal energy (t50, t20 about each method's own "
+        "rest position; rest error over the mass norm of `x0`). The swing map's route: `map` (pushover "
+        "half-swings), `reference` (a joint can slip again in the multi-mode ringing after the map's lock-in, "
+        "so the exact integrator runs to a certified lock-in), `stuck` (no joint can slip).")
+
+
+def _excited_rows(rows, estimate, share: float = 0.05) -> list:
+    """The rows of the modes that hold at least `share` of the release's modal energy."""
+    energy = {mode.label: 0.5 * mode.stuck.omega**2 * mode.modal_initial_displacement**2 for mode in estimate.modes}
+    total = sum(energy.values())
+    return [row for row in rows if total > 0 and energy.get(row.label, 0.0) >= share * total]
+
+
+def _worst_cell(rows) -> str:
+    """``t50 err / t20 err, rest err`` of the worst row (largest |error|)."""
+    def worst(values):
+        values = [v for v in values if v is not None]
+        return None if not values else max(values, key=abs)
+
+    def pct(value):
+        return "n/a" if value is None else f"{100 * value:+.0f}%"
+
+    if not rows:
+        return ""
+    return (f"{pct(worst(r.t50_error for r in rows))} / {pct(worst(r.t20_error for r in rows))}, "
+            f"{max(r.rest_error for r in rows):.3f}")
 
 
 def reproduce(out: Path, progress: bool = False) -> Path:
@@ -309,45 +360,71 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
     steps = 6
     with tqdm(total=steps, desc="truss demo", disable=None if progress else True, file=sys.stderr,
               leave=False) as bar:
-        estimates, aa_times = {}, {}
-        for variant in ("appendix", "physical"):
-            method = AmplitudeAveraging(variant=variant, n_modes=TRUSS_MODES)
+        from jointdyn import compare as compare_module
+        from jointdyn.estimate import SwingMap
+
+        estimates, est_times = {}, {}
+        methods = {"appendix": AmplitudeAveraging(variant="appendix", n_modes=TRUSS_MODES),
+                   "physical": AmplitudeAveraging(variant="physical", n_modes=TRUSS_MODES),
+                   "swing map": SwingMap(n_modes=TRUSS_MODES)}
+        for label, method in methods.items():
             start = time.perf_counter()
-            estimates[variant] = method.estimate(model, t_end)
-            aa_times[variant] = time.perf_counter() - start
+            estimates[label] = method.estimate(model, t_end)
+            est_times[label] = time.perf_counter() - start
         bar.update()
         times = np.linspace(0.0, t_end, 4001)
+        mass = structure.mass
+        shapes = np.column_stack([mode.shape for est in estimates.values() for mode in est.modes])
         start = time.perf_counter()
-        response = simulate(model, t_end, method=reference, output_times=times, extrema_dofs=[])
+        response = simulate(model, t_end, method=reference, output_times=times, modes=shapes, extrema_dofs=[])
         reference_time = time.perf_counter() - start
         bar.update()
-        mass = structure.mass
-        projected = {variant: np.array([mode.shape for mode in est.modes]) @ mass @ response.displacement
-                     for variant, est in estimates.items()}
-        fig = figures.figure_modal(f"Truss tip release: reference ({reference}) projected on the modal AA modes",
-                                   times, {k: v[:2] for k, v in projected.items()},
-                                   {k: _first_rows(v, 2) for k, v in estimates.items()})
+        projected = {label: np.array([mode.shape for mode in est.modes]) @ mass @ response.displacement
+                     for label, est in estimates.items()}
+        excited = sorted({i for est in estimates.values() for i in _excited_modes(est)})
+        fig = figures.figure_modal(f"Truss tip release: {reference} reference projected on each estimate's modes "
+                                   f"(excited modes)", times, {k: v[excited] for k, v in projected.items()},
+                                   {k: _rows(v, excited) for k, v in estimates.items()}, reference=reference)
         figures.save(fig, out / "truss_modal.png")
-        rows = []
-        for variant, est in estimates.items():
-            scale = float(np.sqrt(model.initial_displacement @ mass @ model.initial_displacement))
-            for i, mode in enumerate(est.modes[:4]):
-                error = float(np.max(np.abs(np.interp(times, est.envelope_time, est.envelope[i])
-                                            - _moving_amplitude(times, projected[variant][i])))) / scale
-                rows.append((variant, mode.label, f"{mode.omega / (2 * np.pi):.4f}", f"{mode.zeta:.4f}",
-                             f"{mode.modal_initial_displacement:.4g}", f"{error:.3f}", mode.iterations))
+        ref_rest = compare_module._integration_rest(model, response)
+        ref_lock = compare_module._last_event(response)
+        scale = float(np.sqrt(model.initial_displacement @ mass @ model.initial_displacement))
+        rows, offset = [], 0
+        for label, est in estimates.items():
+            rest = getattr(est, "rest_position", None)
+            rest = np.zeros(structure.n_dof) if rest is None else rest
+            lock = getattr(est, "lock_in_time", None)
+            for i, mode in enumerate(est.modes):
+                if i in excited:
+                    weights = mass @ mode.shape
+                    row = compare_module._row(
+                        label, mode.label, response.modal_extrema[offset + i], est.extrema[i],
+                        float(mode.modal_initial_displacement), scale, 2.0 * np.pi / mode.stuck.omega,
+                        est.envelope_time, est.envelope[i], est_times[label], reference_time,
+                        (float(weights @ ref_rest), ref_lock, float(weights @ rest), lock))
+                    rows.append((label, mode.label, f"{mode.omega / (2 * np.pi):.4f}",
+                                 f"{mode.modal_initial_displacement:.4g}", f"{row.envelope_error:.3f}",
+                                 *_truss_measure_cells(row), f"{est_times[label]:.3f}"))
+            offset += len(est.modes)
         energy = response.energy
+        swing = estimates["swing map"]
         sections.append(
-            "## Modal Amplitude Averaging against the reference transient\n\n"
+            "## Modal estimates against the reference transient\n\n"
             f"Reference: `{reference}` integration over {TRUSS_PERIODS} first-mode periods ({t_end:.3f} s) in "
-            f"{reference_time:.1f} s, {response.n_steps} steps, {response.n_events} stick/slip events, energy "
-            f"residual {energy.relative_residual:.1e} of the initial energy. Modal AA of the lowest "
-            f"{TRUSS_MODES} modes: appendix {aa_times['appendix']:.3f} s, physical {aa_times['physical']:.3f} s "
-            f"({reference_time / aa_times['physical']:.0f}x faster than the reference).\n\n"
+            f"{reference_time:.1f} s, {response.n_steps} steps, {response.n_events} stick/slip events (the last at "
+            f"{ref_lock:.3f} s), energy residual {energy.relative_residual:.1e} of the initial energy. Estimates of "
+            f"the lowest {TRUSS_MODES} modes: modal AA appendix {est_times['appendix']:.3f} s, physical "
+            f"{est_times['physical']:.3f} s ({reference_time / est_times['physical']:.0f}x faster than the "
+            f"reference); swing map {est_times['swing map']:.3f} s "
+            f"({reference_time / est_times['swing map']:.1f}x faster), route `{swing.route}`: {swing.route_reason}.\n\n"
             "![modal](truss_modal.png)\n\n"
-            + _table(rows, ["variant", "mode", "f [Hz]", "zeta", "y0", "max envelope err / ||y0||", "iterations"])
-            + "\n\nEnvelope error: the predicted modal envelope against the running amplitude (half the "
-            "peak-to-peak over the surrounding period) of the reference projected on the same modes. The appendix iteration "
+            + _table(rows, ["estimate", "mode", "f [Hz]", "y0", "max envelope err / ||y0||", "t50 err", "t20 err",
+                            "rest err", "plateau err", "1st swing err", "wall [s]"])
+            + f"\n\nOnly the excited modes (at least 5% of the release's modal energy) are shown. Errors against the "
+            f"`{reference}` reference projected on each estimate's own modes: the envelope (half-swing amplitudes, "
+            "over the mass norm of `x0`), the times to fall to 50% and 20% of the start about each one's own rest "
+            "position (relative), and the rest offset, lock-in plateau and first half-swing over the mass norm of "
+            "`x0` (AA assumes the rest at 0 and predicts no plateau). The appendix iteration "
             "keeps the mode shapes of `K_o`, the structure *without* its joints; in this truss the joints "
             "sit in series with load-carrying longerons, so `K_o` misses part of the load path and its "
             "shapes and frequencies are wrong; the physical variant puts the linearised joints back where "
@@ -409,21 +486,30 @@ def truss_report(out: Path, progress: bool = False, reference: str = "stuck-moda
     return path
 
 
-def _first_rows(estimate, n: int):
-    """A modal DecayEstimate cut to its first `n` modes (for plotting)."""
-    return replace(estimate, labels=estimate.labels[:n], extrema=estimate.extrema[:n],
-                   envelope=estimate.envelope[:n], modes=estimate.modes[:n])
+def _rows(estimate, rows: list):
+    """A modal DecayEstimate cut to the modes `rows` (indices, for plotting)."""
+    picked = replace(estimate, labels=tuple(estimate.labels[i] for i in rows),
+                     extrema=tuple(estimate.extrema[i] for i in rows), envelope=estimate.envelope[rows],
+                     modes=tuple(estimate.modes[i] for i in rows))
+    rest = getattr(estimate, "row_rest", ())
+    return replace(picked, row_rest=tuple(rest[i] for i in rows)) if rest else picked
 
 
-def _moving_amplitude(times: np.ndarray, signal: np.ndarray) -> np.ndarray:
-    """Half the running peak-to-peak of `signal` over about one period of its dominant frequency."""
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+def _excited_modes(estimate, share: float = 0.05) -> list:
+    """Indices of the modes holding at least `share` of the release's modal energy."""
+    energy = np.array([mode.stuck.omega**2 * mode.modal_initial_displacement**2 for mode in estimate.modes])
+    return [int(i) for i in np.flatnonzero(energy >= share * energy.sum())] if energy.sum() > 0 else [0]
 
-    spectrum = np.abs(np.fft.rfft(signal - signal.mean()))
-    frequency = np.fft.rfftfreq(len(signal), times[1] - times[0])[int(np.argmax(spectrum[1:])) + 1]
-    window = max(3, int(round(1.0 / (frequency * (times[1] - times[0])))))
-    return 0.5 * (maximum_filter1d(signal, size=window, mode="nearest")
-                  - minimum_filter1d(signal, size=window, mode="nearest"))
+
+def _truss_measure_cells(row) -> tuple:
+    def pct(value):
+        return "n/a" if value is None else f"{100 * value:+.0f}%"
+
+    def fixed(value):
+        return "n/a" if value is None else f"{value:.3f}"
+
+    return (pct(row.t50_error), pct(row.t20_error), f"{row.rest_error:.3f}", fixed(row.plateau_error),
+            fixed(row.first_swing_error))
 
 
 def _mode_lines(text: str) -> str:

@@ -27,34 +27,56 @@ swing map follows that sequence directly.
     quasi-statically by its own inertial load pattern, event-driven with the
     return mapping at every joint, its coordinate following the single-DOF
     law of that path (:mod:`jointdyn.estimate._pushover`), until a half-swing
-    in which no joint slips (the lock-in). From there the stuck modes ring
-    about ``x_off`` from the state the map of the most energetic mode ends
-    in (its other modes' content included), after a check that no joint can
-    slip again in that multi-mode ringing (certificate, else the sampled
-    search up to ``t_end``). The rest position and the swings are those of
-    the most energetic mode's map; a mode with its own map takes its
-    extrema from it, the others ring from the release until the lock-in and
-    from the lock-in state after it.
+    in which no joint slips (the lock-in). The velocity left over at each
+    switch of the path rings in the faster modes (residual vibration, its
+    kinetic energy taken from the mapped mode). At the lock-in of the most
+    energetic mode's map the stuck modes ring about ``x_off``: that mode from
+    the map's turning point, every other from its quasi-static content plus
+    its vibration (the release's ringing and the residual vibration). This
+    lock-in is accepted only if no joint can slip again in that multi-mode
+    ringing by more than :data:`SLIP_TOLERANCE` of its ``x_crit``: the modal
+    certificate of :mod:`jointdyn.estimate._ringing`, else its sampled slip
+    search up to the certified time or ``t_end`` (the joints that end the
+    last slipping half-swing at their slip force are left out for the first
+    quarter period: their micro-slips under the residual vibration are not a
+    new slip). The rest position and the swings are those of the most
+    energetic mode's map; a mode with its own map takes its extrema from it,
+    the others ring from the release (with the residual vibration added)
+    until the lock-in and from the lock-in state after it.
 ``"reference"``
     Several DOF where the map does not hold: a joint reaches its slip force
     in a multi-mode ringing (dynamic slip, at the release or after the
     map's lock-in), which a quasi-static single-mode path cannot produce.
     The reference integrator (``Exact`` up to :data:`EXACT_DOF_LIMIT` DOF,
-    else ``StuckModal``) runs from the release to a time from which the
-    certificate holds (doubling the span from two stuck periods), then the
-    stuck modes ring in closed form. Exact up to that time.
+    else ``StuckModal``) runs from the release to two stuck periods past the
+    detected slip (doubled until the state at its end passes the same test),
+    then the stuck modes ring in closed form. Exact up to that time, so as
+    accurate as the reference and only as fast as its run to the lock-in.
 
 ``route="map"`` forces the map (with a warning where dynamic slip was
-detected), ``route="reference"`` the reference route.
+detected), ``route="reference"`` the reference route; the result's
+``variant`` then names the forced route (tables show ``"swing-map (map)"``).
+
+**Why these routes.** For one DOF the map is exact, so it always runs. For
+several DOF the quasi-static map is fast (joint-space work per switch) and
+holds when one mode carries the motion and the lock-in is clean; where the
+stuck structure's multi-mode ringing can still make a joint slip, no
+single-mode path can follow it, and correctness comes first: the reference
+runs, but only to the certified lock-in, after which the closed form is
+exact (up to the off-diagonal modal damping the modal decoupling leaves
+out).
 
 **What limits the map** (measured, see the benchmark's ``swing-map``
 section): a multi-DOF turning point of one mode is not a state of zero
-kinetic energy and the release's other modes are held static until the
-lock-in; on the trusses the dynamic swing slips somewhat more than the
-quasi-static one, so the map's first-swing drop is smaller than the
-reference's. Modes with their own maps see the joints independently of each
-other (the paper's modal assumption), which limits the accuracy of the
-weaker modes of a release that excites several.
+kinetic energy (at the first turning point of the 20-bay truss's reference
+1% of the release energy is in other modes, against the map's 2%
+quasi-static), and on the trusses the dynamic swing slips more than the
+quasi-static one (the reference dissipates about 20% more in the first
+half-swing), so the map's first-swing drop is smaller than the reference's
+and its lock-in can come a half-swing late. Modes with their own maps see
+the joints independently of each other (the paper's modal assumption),
+which limits the accuracy of the weaker modes of a release that excites
+several.
 """
 
 from __future__ import annotations
@@ -168,6 +190,8 @@ class SwingMap:
         else:
             elements = model.structure.joint_elements()  # TypeError for a joint without a force law
             result = _MultiDof(self, model, t_end, elements).run()
+        if self.route != "auto":
+            object.__setattr__(result, "variant", self.route)  # tables tell a forced route apart: "swing-map (map)"
         object.__setattr__(result, "wall_time_s", time.perf_counter() - start)
         return result
 
@@ -197,7 +221,7 @@ class SwingMap:
             method=self.name, labels=structure.dof_names, t_end=float(t_end), extrema=(extrema,),
             envelope_time=envelope_time, envelope=envelope[np.newaxis, :], dof_names=structure.dof_names,
             rest_position=rest, lock_in_time=out["lock_in_time"], swings=swings, route="single-dof",
-            route_reason="one DOF: exact map", dof_extrema=(extrema,))
+            route_reason="one DOF: exact map", dof_extrema=(extrema,), row_rest=() if rest is None else (float(rest[0]),))
 
 
 def _swing_polyline(extrema: Extrema, initial: float):
@@ -522,15 +546,17 @@ class _MultiDof:
             dof_extrema = dof
         else:
             dof_extrema = tuple(dof) if dof is not None else None
+        row_rest = ()
         if rest is not None:
             rest = np.array(rest, dtype=float)
             rest.setflags(write=False)
+            row_rest = tuple(float(v) for v in shapes.T @ self.structure.mass @ rest)
         return SwingMapEstimate(
             method=self.method.name, labels=tuple(mode_label(k + 1) for k in range(self.n_rows)), t_end=float(self.t_end),
             extrema=tuple(extrema), envelope_time=grid, envelope=envelope,
             modes=tuple(self._mode(k, float(y0[k])) for k in range(self.n_rows)), dof_names=self.structure.dof_names,
             rest_position=rest, lock_in_time=None if lock is None else float(lock), swings=tuple(swings), route=route,
-            route_reason=reason, dof_extrema=dof_extrema, mapped_modes=tuple(mapped))
+            route_reason=reason, dof_extrema=dof_extrema, mapped_modes=tuple(mapped), row_rest=row_rest)
 
     def _mode(self, k: int, y0: float) -> LinearizedMode:
         """Stuck mode `k` as a :class:`LinearizedMode` (the linearisation at zero amplitude)."""

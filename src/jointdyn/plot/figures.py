@@ -13,24 +13,28 @@ from jointdyn.joints import jenkins
 from jointdyn.plot.response import new_axes, plot_decay_estimate, plot_time_response
 
 
-def figure_2_panel(ax, response, half_cycle, averaging, title: str):
-    """Exact response, Half-Cycle extrema and AA envelope (one panel of Fig. 2)."""
+def figure_2_panel(ax, response, half_cycle, averaging, title: str, swing_map=None):
+    """Exact response, Half-Cycle extrema and AA envelope (one panel of Fig. 2); swing-map extrema if given."""
     plot_time_response(response, ax=ax, label="exact", color="0.2")
     plot_decay_estimate(averaging, ax=ax, points=False, color="tab:red")
     plot_decay_estimate(half_cycle, ax=ax, envelope=False, color="tab:blue")
+    if swing_map is not None:
+        extrema = swing_map.extrema[0]
+        ax.plot(extrema.times, extrema.values, "x", ms=4, color="tab:green", label="swing-map extrema")
     ax.set_title(title, fontsize=10)
     ax.set_ylabel("x / x_crit")
     return ax
 
 
 def figure_2(cases) -> Figure:
-    """Fig. 2: a 2 x 2 grid of :func:`figure_2_panel`; `cases` is a list of (title, exact, hc, aa)."""
+    """Fig. 2: a 2 x 2 grid of :func:`figure_2_panel`; `cases` is a list of (title, exact, hc, aa[, swing map])."""
     fig = Figure(figsize=(11.0, 7.5), layout="constrained")
     axes = fig.subplots(2, 2).ravel()
-    for ax, (title, exact, half_cycle, averaging) in zip(axes, cases):
-        figure_2_panel(ax, exact, half_cycle, averaging, title)
+    for ax, case in zip(axes, cases):
+        figure_2_panel(ax, *case[1:4], case[0], *case[4:5])
     axes[0].legend(fontsize=8, loc="upper right")
-    fig.suptitle("Free decay: exact (line), Half-Cycle extrema (circles), Amplitude Averaging envelope (red)")
+    fig.suptitle("Free decay: exact (line), Half-Cycle extrema (circles), Amplitude Averaging envelope (red)"
+                 + (", swing map (crosses)" if any(len(case) > 4 for case in cases) else ""))
     return fig
 
 
@@ -133,8 +137,8 @@ def png_bytes(fig: Figure) -> bytes:
     return buffer.getvalue()
 
 
-def figure_modal(title: str, time, exact_modal, estimates: dict) -> Figure:
-    """Figs. 6-7: exact modal responses (projected on the converged modes) against modal AA envelopes.
+def figure_modal(title: str, time, exact_modal, estimates: dict, reference: str = "exact") -> Figure:
+    """Figs. 6-7: exact modal responses (projected on the converged modes) against modal estimate envelopes.
 
     Parameters
     ----------
@@ -144,7 +148,10 @@ def figure_modal(title: str, time, exact_modal, estimates: dict) -> Figure:
         Estimate label -> exact modal history, shape (n_modes, n_times), projected
         on that estimate's modes.
     estimates : dict
-        Label (e.g. ``"appendix"``) -> modal DecayEstimate.
+        Label (e.g. ``"appendix"``) -> modal DecayEstimate (AA, or the swing
+        map, whose envelope is drawn about its rest position).
+    reference : str
+        The reference integrator's name, for the legend.
     """
     first = next(iter(estimates.values()))
     n_modes = len(first.labels)
@@ -152,12 +159,15 @@ def figure_modal(title: str, time, exact_modal, estimates: dict) -> Figure:
     axes = np.atleast_1d(fig.subplots(n_modes, 1))
     colors = ("tab:red", "tab:blue", "tab:green")
     for i, ax in enumerate(axes):
-        for (label, history), color in zip(exact_modal.items(), ("0.2", "0.6")):
-            ax.plot(time, history[i], lw=0.9, color=color, label=f"exact, projected on {label} modes")
+        for (label, history), color in zip(exact_modal.items(), ("0.2", "0.6", "0.4")):
+            ax.plot(time, history[i], lw=0.9, color=color, label=f"{reference}, projected on {label} modes")
         for (label, est), color in zip(estimates.items(), colors):
             env = est.envelope[i]
-            ax.plot(est.envelope_time, env, color=color, lw=1.3, label=f"modal AA envelope ({label})")
-            ax.plot(est.envelope_time, -env, color=color, lw=1.3)
+            rest = getattr(est, "row_rest", ())
+            centre = rest[i] if rest else 0.0
+            name = "modal AA" if est.method == "amplitude-averaging" else est.method
+            ax.plot(est.envelope_time, centre + env, color=color, lw=1.3, label=f"{name} envelope ({label})")
+            ax.plot(est.envelope_time, centre - env, color=color, lw=1.3)
         ax.set_title(f"{first.labels[i]}", fontsize=10)
         ax.set_xlabel("time")
         ax.set_ylabel("modal displacement y")

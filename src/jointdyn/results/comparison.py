@@ -36,6 +36,8 @@ class MethodError:
         :func:`jointdyn.decay.designer_measures`); None if not reached.
     t50_error, t20_error : float or None
         ``t / t_exact - 1`` (-); None where either is missing.
+    t50_reference, t20_reference : float or None
+        The reference's times (time).
     rest_offset : float
         The method's final rest position (of the DOF or mode) over ``scale`` (-);
         0 for a method that assumes none.
@@ -64,6 +66,8 @@ class MethodError:
     t20: float | None = None
     t50_error: float | None = None
     t20_error: float | None = None
+    t50_reference: float | None = None
+    t20_reference: float | None = None
     rest_offset: float = 0.0
     rest_error: float = 0.0
     first_swing: float | None = None

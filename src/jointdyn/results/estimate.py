@@ -274,6 +274,9 @@ class SwingMapEstimate(DecayEstimate):
         of its displacement for a tracked DOF, None otherwise.
     mapped_modes : tuple of int
         Mode numbers (from 1) that had their own pushover map (several DOF).
+    row_rest : tuple of float
+        The rest position of each row's coordinate (the DOF, or
+        ``u_i^T M x_rest`` of mode ``i``); empty without a rest position.
     """
 
     rest_position: np.ndarray | None = None
@@ -283,6 +286,17 @@ class SwingMapEstimate(DecayEstimate):
     route_reason: str = ""
     dof_extrema: tuple | None = None
     mapped_modes: tuple = ()
+    row_rest: tuple = ()
+
+    def plot(self, ax=None, row: int = 0):
+        """Predicted extrema and half-swing envelope of row `row` about its rest position. Returns the axes."""
+        from jointdyn.plot import response
+
+        centre = self.row_rest[row] if self.row_rest else 0.0
+        ax = response.plot_decay_estimate(self, ax=ax, row=row, center=centre)
+        if self.row_rest:
+            ax.axhline(centre, color="0.5", lw=0.6, ls=":")
+        return ax
 
     def to_dict(self) -> dict:
         """JSON-ready (what ``jointdyn estimate --method swing-map --json`` writes).
