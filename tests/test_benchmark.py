@@ -89,3 +89,19 @@ def test_speed_opensees_row_reaches_its_accuracy():
     exact = simulate(model, 60.0).extrema[0]
     dt, error = benchmark_speed.opensees_at_accuracy(make, parameters, 60.0, exact)
     assert error <= 1e-4 and dt < 0.2
+
+
+def test_swing_map_time_errors_tell_agreement_from_a_miss():
+    assert benchmark._time_error(None, None) != benchmark._time_error(None, None)  # NaN: neither reached
+    assert benchmark._time_error(2.0, None) == np.inf
+    assert benchmark._time_error(2.2, 2.0) == pytest.approx(0.1)
+    assert benchmark._worst([float("nan"), -0.3, 0.1]) == -0.3
+    assert benchmark._fmt_pct(float("nan")) == "not reached (both)"
+
+
+def test_swing_map_case_rows_measure_the_map_against_the_reference(monkeypatch):
+    rows = benchmark.swing_map_case_rows("chain", lambda: benchmark._ground_chain(4, (0, 2)), "exact")
+    methods = [row.method for row in rows]
+    assert any(m.startswith("swing-map [") for m in methods) and any(m.startswith("swing-map (map) [map]") for m in methods)
+    envelope = next(row for row in rows if row.method == "swing-map: modal envelope err")
+    assert float(envelope.accuracy.split()[0]) <= 0.05 and envelope.met in ("yes", "no")

@@ -13,7 +13,7 @@ from jointdyn.estimate import SwingMap, estimate
 from jointdyn.estimate._oscillator import Phase
 from jointdyn.estimate._sdf_map import SdfMap
 from jointdyn.joints.jenkins import JenkinsJoint
-from jointdyn.modes import default_t_end, lowest_stuck_period, stuck_modes
+from jointdyn.modes import default_t_end, lowest_stuck_period
 from jointdyn.results import Extrema
 from jointdyn.simulate import simulate
 from jointdyn.structure import Model, Structure
@@ -195,12 +195,17 @@ def test_decoupled_two_dof_map_is_the_single_dof_map():
 
 def test_huge_slip_force_on_a_chain_is_the_stuck_structure():
     model = ground_chain(5, (0, 2), 0.5, 1e9, 0.01, [0.5, 1.0, 1.4, 1.7, 2.0])
-    result = estimate(model, 60.0, method="swing-map")
+    result = estimate(model, 60.0, method=SwingMap(dofs=["x5"]))
     assert result.route == "stuck" and result.lock_in_time == 0.0
     exact = simulate(model, 60.0, modes=np.column_stack([m.shape for m in result.modes]))
     for got, ref in zip(result.extrema, exact.modal_extrema):
         n = min(len(got), len(ref))
         np.testing.assert_allclose(got.values[:n], ref.values[:n], atol=1e-8)
+    tip, ref = result.dof_extrema[4], exact.extrema[4]  # a multi-frequency DOF: sampled and refined
+    assert len(tip) == len(ref)
+    np.testing.assert_allclose(tip.times, ref.times, atol=1e-9)
+    np.testing.assert_allclose(tip.values, ref.values, atol=1e-9)
+    assert result.dof_extrema[0] is None and set(result.to_dict()["extrema"]) == {"x5"}
 
 
 def test_tiny_slip_force_on_several_dof_is_the_free_structure():

@@ -473,13 +473,17 @@ SWING_CASES = (
 
 
 def _worst(values):
+    """Largest |value|; NaN (both not reached) only if nothing else."""
     values = [v for v in values if v is not None]
-    return max(values, key=abs) if values else None
+    known = [v for v in values if not np.isnan(v)]
+    return max(known, key=abs) if known else (float("nan") if values else None)
 
 
 def _fmt_pct(value) -> str:
     if value is None:
         return "n/a"
+    if np.isnan(value):
+        return "not reached (both)"
     return "one of the two not reached" if not np.isfinite(value) else f"{100 * value:+.0f}%"
 
 
@@ -573,7 +577,16 @@ def swing_map_case_rows(label, build, reference, progress=None) -> list[Row]:
     half = HalfCycle(n_modes=10) if big else HalfCycle()
     maps = (SwingMap(n_modes=10) if big else SwingMap(), SwingMap(n_modes=10, route="map") if big
             else SwingMap(route="map"))
-    comparison = _quiet_compare(model, t_end, (*maps, averaging, half), reference)
+    from jointdyn.estimate import ModalIterationError
+
+    others, failed = [], []
+    for method in (averaging, half):
+        try:
+            method.estimate(model, t_end)
+            others.append(method)
+        except ModalIterationError as error:
+            failed.append((method.name, error))
+    comparison = _quiet_compare(model, t_end, (*maps, *others), reference)
     ref_result = comparison.results[reference]
     auto = comparison.results["swing-map"]
     values, shapes = stuck_modes(structure)
@@ -591,7 +604,12 @@ def swing_map_case_rows(label, build, reference, progress=None) -> list[Row]:
         warnings.filterwarnings("ignore", message="swing map forced")
         t_map = {key: best_time(lambda m=m: m.estimate(model, t_end), repeat=3)[0]
                  for key, m in zip(("swing-map", "swing-map (map)"), maps)}
-    for key in ("swing-map", "swing-map (map)", averaging_key(comparison), half_key(comparison)):
+    keys = ["swing-map", "swing-map (map)"] + [key for key in comparison.results
+                                                if key.startswith(("amplitude-averaging", "half-cycle"))]
+    for name, error in failed:
+        rows.append(Row(case, f"{name}: modal linearisation", float("nan"),
+                        f"did not converge ({error.iterations} iterations)", "", "", ""))
+    for key in keys:
         picked = [row for row in comparison.rows if row.method == key and row.label in excited]
         if not picked:
             continue
@@ -601,7 +619,7 @@ def swing_map_case_rows(label, build, reference, progress=None) -> list[Row]:
         plateau = _worst(row.plateau_error for row in picked)
         envelope = max(row.envelope_error for row in picked)
         swing = key.startswith("swing-map")
-        ok_t = abs(t50) <= 0.10 and abs(t20) <= 0.10
+        ok_t = all(np.isnan(t) or abs(t) <= 0.10 for t in (t50, t20))
         ok_r = rest <= 0.05 and plateau is not None and plateau <= 0.05
         result = comparison.results[key]
         route = f" [{result.route}]" if swing else ""
@@ -628,20 +646,12 @@ def swing_map_case_rows(label, build, reference, progress=None) -> list[Row]:
 
 
 def _time_error(value, reference) -> float:
-    """``t / t_ref - 1``; 0 if neither reaches the level within 20 periods, inf if only one does."""
+    """``t / t_ref - 1``; NaN if neither reaches the level within the span (agreement), inf if only one does."""
     if value is None and reference is None:
-        return 0.0
+        return float("nan")
     if value is None or reference is None:
         return np.inf
     return value / reference - 1.0
-
-
-def averaging_key(comparison) -> str:
-    return next(key for key in comparison.results if key.startswith("amplitude-averaging"))
-
-
-def half_key(comparison) -> str:
-    return next(key for key in comparison.results if key.startswith("half-cycle"))
 
 
 def _quiet_compare(model, t_end, methods, reference):

@@ -273,6 +273,12 @@ class SdfMap:
     def run(self, x0, t_end, max_swings, energy=True):
         """Extrema, swings, lock-in and rest position from the release at `x0` up to `t_end`.
 
+        One element with under-damped phases (the paper's system, a modal
+        SDF with one joint) takes the inlined :meth:`_fast_half_swing`; its
+        viscous loss is the stored energy lost minus the friction work (its
+        phases are exact), where :meth:`half_swing` integrates it in closed
+        form (the tests hold the two to each other).
+
         Returns a dict: ``times``, ``values`` (extrema, ``0 < t <= t_end``),
         ``swings`` (list of :class:`SdfSwing` up to the lock-in, the first
         stuck half-swing included), ``lock_in_time`` (None if the joints

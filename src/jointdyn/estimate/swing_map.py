@@ -311,8 +311,10 @@ class _MultiDof:
 
     def _stuck(self, ring, reason):
         rows = [self.modes.mode_extrema(k, ring, self.t_end) for k in range(self.n_rows)]
-        dof = self.modes.dof_extrema(self.tracked, ring, self.t_end)
-        return self._result("stuck", reason, rows, dof, ring.offset, 0.0, ())
+        dof = [None] * self.structure.n_dof
+        for i, (times, values) in zip(self.tracked, self.modes.dof_extrema(self.tracked, ring, self.t_end)):
+            dof[i] = Extrema(times, values)
+        return self._result("stuck", reason, rows, tuple(dof), ring.offset, 0.0, ())
 
     # -- the map ----------------------------------------------------------------------------
     def _map(self, ring0):
@@ -542,10 +544,7 @@ class _MultiDof:
         lines = [_swing_polyline(e, float(y0[k])) for k, e in enumerate(extrema)]
         grid = np.unique(np.concatenate([line[0] for line in lines] + [[self.t_end]]))
         envelope = np.array([np.interp(grid, t, a) for t, a in lines]).reshape(len(lines), grid.size)
-        if isinstance(dof, tuple) and len(dof) == self.structure.n_dof:
-            dof_extrema = dof
-        else:
-            dof_extrema = tuple(dof) if dof is not None else None
+        dof_extrema = tuple(dof)  # one entry per DOF: Extrema for a tracked one, None otherwise
         row_rest = ()
         if rest is not None:
             rest = np.array(rest, dtype=float)
