@@ -139,6 +139,24 @@ class SwingMap:
         :class:`~jointdyn.estimate._pushover.ModePushover`).
     max_swings : int
         Safety limit on the mapped half-swings, >= 1.
+
+    Notes
+    -----
+    Equation of motion (NOTES.md §1; paper Eq. 1 for one DOF)::
+
+        M x'' + C x' + K x = - sum_j b_j f_j,   f_j = k_j (b_j @ x - y_j),   |f_j| <= muN_j
+
+    One DOF: every phase of a half-swing is ``m x'' + c x' + K_P x = f_P``
+    with ``K_P = k + sum_stuck beta^2 k_e`` (exact closed form,
+    :mod:`jointdyn.estimate._oscillator`). Several DOF: mode ``u`` follows
+    the quasi-static path ``K x + sum_j b_j f_j = lambda M u + r_perp`` with
+    ``q'' + (u^T C u) q' + lambda(q) = 0``, ``q = u^T M x``
+    (:mod:`jointdyn.estimate._pushover`). After the lock-in::
+
+        x(t) = x_off + sum_k u_k a_k(t),   K_s x_off = sum_j k_j b_j y_j
+
+    each ``a_k`` a damped oscillator with the modal damping ``u_k^T C u_k``
+    (:mod:`jointdyn.estimate._ringing`).
     """
 
     n_modes: int | str | None = "auto"

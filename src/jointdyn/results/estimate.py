@@ -277,6 +277,10 @@ class SwingMapEstimate(DecayEstimate):
     row_rest : tuple of float
         The rest position of each row's coordinate (the DOF, or
         ``u_i^T M x_rest`` of mode ``i``); empty without a rest position.
+
+    The inherited ``variant`` names a forced route (``"map"`` or
+    ``"reference"``), None for the automatic choice, so that :attr:`key`
+    tells them apart (``"swing-map (map)"``).
     """
 
     rest_position: np.ndarray | None = None
