@@ -550,7 +550,7 @@ def swing_map_sdf_rows(progress=None) -> list[Row]:
     rows.append(Row(case, "swing-map: time per estimate", median, f"median of {len(times['swing-map'])}, max "
                     f"{top * 1e6:.0f} us", f"AA median {np.median(times['amplitude-averaging']) * 1e6:.0f} us",
                     "<= 100 us", "yes" if median <= 1e-4 else "no"))
-    rows.append(Row(f"SDF grid, c=0", "swing-map: every extremum", float("nan"), f"{undamped:.1e} x0", "",
+    rows.append(Row("SDF grid, c=0", "swing-map: every extremum", float("nan"), f"{undamped:.1e} x0", "",
                     "exact to 1e-10", "yes" if undamped <= 1e-10 else "no"))
     return rows
 

@@ -191,7 +191,7 @@ class SdfMap:
         needs the general path.
         """
         b, kd, fs = self.beta[0], self.ke[0], self.fe[0]
-        m, k, sigma = self.m, self.k, self.stuck_sigma
+        k, sigma = self.k, self.stuck_sigma
         force = kd * (b * x - y)
         restoring = k * x + b * force
         if restoring == 0.0:

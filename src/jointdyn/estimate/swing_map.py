@@ -259,7 +259,7 @@ def _swing_polyline(extrema: Extrema, initial: float):
 def _tracked(structure, dofs) -> np.ndarray:
     if dofs is None:
         return np.zeros(0, dtype=int)
-    from jointdyn.simulate import _extrema_dofs
+    from jointdyn.simulate._common import _extrema_dofs
 
     return _extrema_dofs(structure, dofs)
 
@@ -581,7 +581,6 @@ class _MultiDof:
         omega = math.sqrt(self.values[k])
         damping = float(self.modes.damping[k])
         zeta = damping / (2.0 * omega)
-        phi = self.modes.participation[:, k]
         participation, stars, limits = {}, {}, []
         for j, joint in enumerate(structure.joints):
             value = float(structure.connections[j] @ self.shapes[:, k])
