@@ -292,8 +292,10 @@ def test_bad_options_and_inputs_are_refused_naming_the_argument():
         SwingMap(dofs=3)
     with pytest.raises(ValueError, match="`max_swings`"):
         SwingMap(max_swings=0)
-    with pytest.raises(ValueError, match="`extrema_dofs`"):
+    with pytest.raises(ValueError, match="`dofs`: no DOF named 'nope'"):
         estimate(examples.two_dof(), 10.0, method=SwingMap(dofs=["nope"]))
+    with pytest.raises(ValueError, match="`dofs`: DOF index 5"):
+        estimate(examples.two_dof(), 10.0, method=SwingMap(dofs=[5]))
     free = Structure(np.eye(2), np.zeros((2, 2)), np.zeros((2, 2)), (JenkinsJoint("J1", 1.0, 1.0),),
                      np.array([[1.0, -1.0]]))
     with pytest.raises(ValueError, match="positive definite"):

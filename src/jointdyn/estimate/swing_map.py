@@ -261,7 +261,10 @@ def _tracked(structure, dofs) -> np.ndarray:
         return np.zeros(0, dtype=int)
     from jointdyn.simulate._common import _extrema_dofs
 
-    return _extrema_dofs(structure, dofs)
+    try:
+        return _extrema_dofs(structure, dofs)
+    except (TypeError, ValueError) as error:  # the same rules as simulate's extrema_dofs, named as this option
+        raise type(error)(str(error).replace("`extrema_dofs`", "`dofs`")) from None
 
 
 class _MultiDof:
