@@ -99,7 +99,7 @@ def test_swing_map_time_errors_tell_agreement_from_a_miss():
     assert benchmark._fmt_pct(float("nan")) == "not reached (both)"
 
 
-def test_swing_map_case_rows_measure_the_map_against_the_reference(monkeypatch):
+def test_swing_map_case_rows_measure_the_map_against_the_reference():
     rows = benchmark.swing_map_case_rows("chain", lambda: benchmark._ground_chain(4, (0, 2)), "exact")
     methods = [row.method for row in rows]
     assert any(m.startswith("swing-map [") for m in methods) and any(m.startswith("swing-map (map) [map]") for m in methods)

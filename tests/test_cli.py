@@ -340,6 +340,18 @@ def test_estimate_swing_map_json_and_plot(tmp_path, capsys):
     assert set(data["extrema"]) == {"x1"} and "mode 1" in data["modal_extrema"]
 
 
+def test_estimate_swing_map_route_is_forced_from_the_command_line(tmp_path, capsys):
+    path = tmp_path / "map.json"
+    code, out, err = run(capsys, "estimate", TWO_DOF, "--method", "swing-map", "--route", "map", "--t-end", "30",
+                         "--json", path)
+    assert code == 0, err
+    assert "swing-map (map)" in out and json.loads(path.read_text())["route"] == "map"
+    code, _, err = run(capsys, "estimate", SDF, "--method", "swing-map", "--route", "epmc")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "`route`" in err
+    code, _, err = run(capsys, "estimate", SDF, "--method", "backbone", "--route", "map")
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "route" in err
+
+
 def test_estimate_dofs_is_refused_for_the_averaging_methods(capsys):
     code, out, err = run(capsys, "estimate", SDF, "--method", "half-cycle", "--dofs", "x1")
     assert code == 2 and "`--dofs` does not apply" in err

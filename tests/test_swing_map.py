@@ -312,3 +312,22 @@ def test_designer_measures_of_a_linear_decay_are_its_envelope():
     assert measures.t20 == pytest.approx(math.log(5.0) / sigma, rel=1e-12)
     assert measures.plateau == pytest.approx(a0 * math.exp(-sigma * t[0]), rel=1e-12)
     assert measures.first_swing == pytest.approx(0.5 * a0 * (1 + math.exp(-sigma * t[0])), rel=1e-12)
+
+
+def test_plot_draws_the_envelope_about_the_rest_position():
+    """eps = 0.8, B0* = 3 comes to rest 0.26 x0 off zero: the envelope's two lines are symmetric about it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    model = examples.single_dof(0.8, b0=3.0)
+    result = estimate(model, 60.0, method="swing-map")
+    rest = float(result.rest_position[0])
+    assert abs(rest) > 0.5  # a visible offset, so a plot about zero would fail below
+    ax = result.plot()
+    upper, lower = (line.get_ydata() for line in ax.lines[:2])
+    np.testing.assert_allclose(0.5 * (upper + lower), rest, atol=1e-12)
+    np.testing.assert_allclose(0.5 * (upper - lower), result.envelope[0], atol=1e-12)
+    marked = [line for line in ax.lines if np.allclose(line.get_ydata(), rest) and len(line.get_ydata()) == 2]
+    assert marked, "the rest position is marked by a horizontal line"
+    extrema = next(line for line in ax.lines if line.get_marker() == "o")
+    np.testing.assert_allclose(extrema.get_ydata(), result.extrema[0].values)
