@@ -193,6 +193,54 @@ def test_decoupled_two_dof_map_is_the_single_dof_map():
     np.testing.assert_allclose(result.rest_position, exact.rest_position, atol=1e-10)
 
 
+def test_pushover_half_swing_is_an_equilibrium_path_with_its_work_energy_balance():
+    """c = 0, a 4-DOF chain with three joints to ground: each quasi-static half-swing of mode 1 ends on the path
+    K x + B^T f = lambda M u + r_perp (r_perp held from the release), with every joint force within its slip
+    force, and the work of r_perp equals the stored energy gained plus the friction work (the turning point is
+    the work-energy balance integral lambda dq = 0)."""
+    import scipy.linalg
+
+    from jointdyn.estimate._pushover import ModePushover
+
+    model = ground_chain(4, (0, 1, 3), 0.6, 0.25, 0.0, [1.0, 1.8, 2.4, 2.9])
+    structure = model.structure
+    elements = structure.joint_elements()
+    b, kd, slip = elements.connections, elements.stiffness, elements.slip_force
+    k_stuck = structure.stuck_stiffness()
+    values, shapes = scipy.linalg.eigh(k_stuck, structure.mass)
+    u = shapes[:, 0]
+    push = ModePushover(structure, elements, u, values[0], np.linalg.solve(k_stuck, b.T))
+    sliders = structure.release_sliders(model.initial_displacement)
+    state = push.start(model.initial_displacement, np.asarray(sliders, dtype=float).copy())
+
+    def internal(x, y):
+        f = kd * (b @ x - y)
+        return structure.stiffness @ x + b.T @ f, f
+
+    def stored(x, y):
+        f = kd * (b @ x - y)
+        return 0.5 * x @ structure.stiffness @ x + 0.5 * np.sum(f**2 / kd)
+
+    x, y = model.initial_displacement.copy(), state["y"].copy()
+    r0, _ = internal(x, y)
+    r_perp = r0 - float(u @ r0) * (structure.mass @ u)
+    slipping_swings = 0
+    for _ in range(6):
+        swing = push.half_swing(state)
+        if swing is None:
+            break
+        x_end, y_end = push.displacement(state), state["y"].copy()
+        r, f = internal(x_end, y_end)
+        np.testing.assert_allclose(r - state["lam"] * (structure.mass @ u), r_perp, atol=1e-10)
+        assert np.all(np.abs(f) <= slip * (1 + 1e-9))
+        friction = float(np.sum(slip * np.abs(y_end - y)))
+        assert swing[2] == pytest.approx(friction, rel=1e-9, abs=1e-12)
+        assert r_perp @ (x_end - x) == pytest.approx(stored(x_end, y_end) - stored(x, y) + friction, abs=1e-10)
+        slipping_swings += swing[1] > 0
+        x, y = x_end, y_end
+    assert slipping_swings >= 2
+
+
 def test_huge_slip_force_on_a_chain_is_the_stuck_structure():
     model = ground_chain(5, (0, 2), 0.5, 1e9, 0.01, [0.5, 1.0, 1.4, 1.7, 2.0])
     result = estimate(model, 60.0, method=SwingMap(dofs=["x5"]))
