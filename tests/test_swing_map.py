@@ -375,6 +375,7 @@ def test_plot_draws_the_envelope_about_the_rest_position():
     upper, lower = (line.get_ydata() for line in ax.lines[:2])
     np.testing.assert_allclose(0.5 * (upper + lower), rest, atol=1e-12)
     np.testing.assert_allclose(0.5 * (upper - lower), result.envelope[0], atol=1e-12)
+    assert upper[0] == pytest.approx(3.0, abs=1e-12)  # the envelope about the rest starts at the release
     marked = [line for line in ax.lines if np.allclose(line.get_ydata(), rest) and len(line.get_ydata()) == 2]
     assert marked, "the rest position is marked by a horizontal line"
     extrema = next(line for line in ax.lines if line.get_marker() == "o")

@@ -232,8 +232,8 @@ class SwingMap:
                      owner)
         out = sdf.run(x0, t_end, self.max_swings)
         extrema = Extrema(out["times"], out["values"])
-        envelope_time, envelope = _swing_polyline(extrema, x0)
         rest = None if out["rest_position"] is None else np.array([out["rest_position"]])
+        envelope_time, envelope = _swing_polyline(extrema, x0, 0.0 if rest is None else float(rest[0]))
         swings = tuple(map(Swing._make, out["swings"]))
         return SwingMapEstimate(
             method=self.name, labels=structure.dof_names, t_end=float(t_end), extrema=(extrema,),
@@ -242,12 +242,16 @@ class SwingMap:
             route_reason="one DOF: exact map", dof_extrema=(extrema,), row_rest=() if rest is None else (float(rest[0]),))
 
 
-def _swing_polyline(extrema: Extrema, initial: float):
-    """Half-swing amplitudes of `extrema` as a polyline from ``(0, |initial|)``: ``(times, amplitudes)``."""
+def _swing_polyline(extrema: Extrema, initial: float, rest: float = 0.0):
+    """Half-swing amplitudes of `extrema` as a polyline from ``(0, |initial - rest|)``: ``(times, amplitudes)``.
+
+    The start is the release's distance from the rest position, so that the
+    envelope drawn about the rest position starts at the release.
+    """
     n = len(extrema.times)
     times = np.empty(n + 1)
     amplitudes = np.empty(n + 1)
-    times[0], amplitudes[0] = 0.0, abs(initial)
+    times[0], amplitudes[0] = 0.0, abs(initial - rest)
     if n:
         times[1] = 0.5 * extrema.times[0]
         times[2:] = 0.5 * (extrema.times[1:] + extrema.times[:-1])
@@ -562,15 +566,15 @@ class _MultiDof:
         values, shapes = self._rows_info()
         extrema = [Extrema(np.asarray(t, dtype=float), np.asarray(x, dtype=float)) for t, x in rows]
         y0 = self.shapes.T @ self.structure.mass @ self.x0
-        lines = [_swing_polyline(e, float(y0[k])) for k, e in enumerate(extrema)]
-        grid = np.unique(np.concatenate([line[0] for line in lines] + [[self.t_end]]))
-        envelope = np.array([np.interp(grid, t, a) for t, a in lines]).reshape(len(lines), grid.size)
         dof_extrema = tuple(dof)  # one entry per DOF: Extrema for a tracked one, None otherwise
         row_rest = ()
         if rest is not None:
             rest = np.array(rest, dtype=float)
             rest.setflags(write=False)
             row_rest = tuple(float(v) for v in shapes.T @ self.structure.mass @ rest)
+        lines = [_swing_polyline(e, float(y0[k]), row_rest[k] if row_rest else 0.0) for k, e in enumerate(extrema)]
+        grid = np.unique(np.concatenate([line[0] for line in lines] + [[self.t_end]]))
+        envelope = np.array([np.interp(grid, t, a) for t, a in lines]).reshape(len(lines), grid.size)
         return SwingMapEstimate(
             method=self.method.name, labels=tuple(mode_label(k + 1) for k in range(self.n_rows)), t_end=float(self.t_end),
             extrema=tuple(extrema), envelope_time=grid, envelope=envelope,
