@@ -162,16 +162,22 @@ def slow_flow_errors(model, t_end: float) -> dict:
     """Largest envelope error over the rows (DOF or modes) of each estimate against exact integration.
 
     Methods: the slow flow by the describing function (with the stored energy, the default, and with the
-    in-phase energy) and by the EPMC (H = 7), AA, Half-Cycle. Returns ``{method key: (max envelope error,
-    max t error)}``; errors as in :mod:`jointdyn.compare`.
+    in-phase energy) and by the EPMC (H = 7), AA, Half-Cycle and the swing map. Returns ``{method key: (max
+    envelope error, max t error)}`` and, under ``"swing-map route"``, the route the swing map took (its
+    ``reference`` route runs the exact integrator up to a certified lock-in, so its error there is that
+    of the reference); errors as in :mod:`jointdyn.compare`.
     """
     from jointdyn.compare import compare
-    from jointdyn.estimate import BackboneEstimate
+    from jointdyn.estimate import BackboneEstimate, SwingMap
 
-    comparison = compare(model, t_end, methods=("backbone", BackboneEstimate(energy="in-phase"),
-                                                 BackboneEstimate(route=EPMC(check=False)),
-                                                 "amplitude-averaging", "half-cycle"))
-    out = {}
+    methods = ("backbone", BackboneEstimate(energy="in-phase"), BackboneEstimate(route=EPMC(check=False)),
+               "amplitude-averaging", "half-cycle", "swing-map")
+    if model.structure.n_dof > 1:  # the map itself too, where the automatic route may run the reference
+        methods += (SwingMap(route="map"),)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="swing map forced")  # what the forced map cannot certify
+        comparison = compare(model, t_end, methods=methods)
+    out = {"swing-map route": comparison.results["swing-map"].route}
     for row in comparison.rows:
         if row.method == "exact":
             continue
@@ -211,9 +217,10 @@ def iwan_slow_flow_table(progress=None):
     table = []
     for label, model, t_end in iwan_slow_flow_cases():
         comparison = compare(model, t_end, methods=("backbone", BackboneEstimate(energy="in-phase"),
-                                                     "amplitude-averaging", "half-cycle"))
-        table.append((label, {row.method: (row.envelope_error, row.time_error) for row in comparison.rows
-                              if row.method != "exact"}))
+                                                     "amplitude-averaging", "half-cycle", "swing-map"))
+        errors = {row.method: (row.envelope_error, row.time_error) for row in comparison.rows if row.method != "exact"}
+        errors["swing-map route"] = comparison.results["swing-map"].route
+        table.append((label, errors))
         if progress:
             progress()
     return table
@@ -221,11 +228,13 @@ def iwan_slow_flow_table(progress=None):
 
 #: The slow-flow estimates the tables report, by key.
 SLOW_FLOW_KEYS = ("backbone (describing-function)", "backbone (describing-function, in-phase energy)",
-                  "backbone (epmc)", "amplitude-averaging", "half-cycle")
+                  "backbone (epmc)", "amplitude-averaging", "half-cycle", "swing-map")
 
 
 def pick(errors: dict, key: str):
     """The entry of `errors` for method `key`, with or without a modal variant in its name."""
+    if key in errors:
+        return errors[key]
     return next(value for name, value in errors.items() if name == key or name.startswith(key + " ("))
 
 
@@ -247,6 +256,12 @@ def iwan_discretisation(chis=(-0.9, -0.5, -0.1, 0.0), betas=(0.0, 1.0), sliders=
                        for chi in chis for beta in betas)
     order = -np.polyfit(np.log(list(worst)), np.log(list(worst.values())), 1)[0]
     return worst, float(order)
+
+
+def _routes(cases) -> str:
+    """``"; swing-map routes: map 12, reference 3"``: how often the swing map took each route in `cases`."""
+    routes = [errors["swing-map route"] for errors in cases]
+    return "; swing-map routes: " + ", ".join(f"{route} {routes.count(route)}" for route in sorted(set(routes)))
 
 
 def _met(value: bool, no: str = "no") -> str:
@@ -382,8 +397,8 @@ def backbone_rows(progress=None, slow_flow=None, iwan_flow=None) -> list[Row]:
     for key in SLOW_FLOW_KEYS:
         values = [pick(errors, key)[0] for errors in sdf]
         rows.append(Row("SDF Jenkins grid eps 0.1-0.9 x B0* 1.5-12", key.replace("backbone ", "slow flow "),
-                        float("nan"), f"envelope err / x0: median {np.median(values):.4f}, max {np.max(values):.4f}",
-                        "", "reported", ""))
+                        float("nan"), f"envelope err / x0: median {np.median(values):.4f}, max {np.max(values):.4f}"
+                        + (_routes(sdf) if key == "swing-map" else ""), "", "reported", ""))
     step()
     iwan = iwan_slow_flow_table() if iwan_flow is None else iwan_flow
     for key in SLOW_FLOW_KEYS:
@@ -393,14 +408,16 @@ def backbone_rows(progress=None, slow_flow=None, iwan_flow=None) -> list[Row]:
         rows.append(Row(f"SDF Iwan grid chi {'/'.join(f'{c:g}' for c in IWAN_CHIS)} x beta "
                         f"{'/'.join(f'{b:g}' for b in IWAN_BETAS)} x x0 {'/'.join(f'{r:g}' for r in IWAN_RELEASES)} "
                         "phi_max", key.replace("backbone ", "slow flow "), float("nan"),
-                        f"envelope err / x0: median {np.median(values):.4f}, max {np.max(values):.4f}", "", "reported",
+                        f"envelope err / x0: median {np.median(values):.4f}, max {np.max(values):.4f}"
+                        + (_routes([errors for _, errors in iwan]) if key == "swing-map" else ""), "", "reported",
                         ""))
     for label, errors in table:
         if label.startswith("SDF"):
             continue
         rows.append(Row(label, "mode 1 envelope err / ||y0||", float("nan"),
                         "; ".join(f"{key.replace('backbone ', 'slow flow ')} {pick(errors, key)[0]:.3f}"
-                                  for key in SLOW_FLOW_KEYS)))
+                                  for key in SLOW_FLOW_KEYS) + f" (route {errors['swing-map route']}); swing-map "
+                        f"forced to its map {errors['swing-map (map)'][0]:.3f}"))
     step()
     rows.append(Row("machine", f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}", float("nan"),
                     "wall times are the best of several runs; cpu = process time of that run"))

@@ -243,11 +243,15 @@ def _truss(out: Path, sections: list, step, reference: str) -> None:
 
 def _slow_flow(sections: list, table) -> None:
     keys = ("backbone (describing-function)", "backbone (epmc)", "amplitude-averaging", "half-cycle")
-    rows, best, small, onset = [], {key: 0 for key in keys}, [], []
+    rows, best, small, onset, swing = [], {key: 0 for key in keys}, [], [], []
     for label, errors in table:
         values = [benchmark_backbone.pick(errors, key)[0] for key in keys]
-        rows.append((label, *(f"{value:.3f}" for value in values)))
+        swing_error = benchmark_backbone.pick(errors, "swing-map")[0]
+        forced = f"; map route {errors['swing-map (map)'][0]:.3f}" if "swing-map (map)" in errors else ""
+        rows.append((label, *(f"{value:.3f}" for value in values),
+                     f"{swing_error:.3f} ({errors['swing-map route']}{forced})"))
         if label.startswith("SDF"):
+            swing.append(swing_error)
             best[keys[int(np.argmin(values))]] += 1
             if " eps=0.1 " in label or " eps=0.25 " in label:
                 small.append((values[0], values[2], values[3]))
@@ -267,15 +271,20 @@ def _slow_flow(sections: list, table) -> None:
         "## Slow flow against exact integration\n\n"
         "Largest envelope error (over `|x0|` for a single DOF, over `||y0||` for mode 1 of a chain) against the "
         f"exact integrator: the single-DOF grid eps 0.1-0.9 x B0* 1.5-12 (`c = 0.02`, t_end = "
-        f"{benchmark_backbone.SLOW_FLOW_T_END:g}), and two 6-DOF chains (t_end = 150). The swing map (issue 9) "
-        "is built on another branch and is not in this table.\n\n"
-        + _table(rows, ["case", "slow flow (DF)", "slow flow (EPMC H=7)", "AA", "Half-Cycle"])
-        + "\n\n" + summary + " Where the first swing takes the joint from deep macroslip to below its slip "
-        "amplitude (eps 0.5-0.9, B0* 3-12) the amplitude changes too fast for any description averaged over a "
-        "cycle, and the slider offset left after lock-in (a shifted rest position) is outside single-mode theory: "
-        "every estimate here is off by 0.1-0.5 of `x0` (the swing map of issue 9 targets exactly these cases). "
-        "The slow flow also takes the mode's energy as `omega^2 a^2 / 2`, which for a softening joint is above "
-        "the energy stored at a turning point, so it decays a little too slowly in microslip (the Iwan section).")
+        f"{benchmark_backbone.SLOW_FLOW_T_END:g}), and two 6-DOF chains (t_end = 150). The slow flow takes "
+        "the energy stored at a turning point (the default); the swing map's route is in brackets (`single-dof`: "
+        "the exact single-DOF map, closed-form phases, so its error is round-off; `reference`: the map could "
+        "not certify its lock-in and the reference integrator ran up to a certified one, so its error there is "
+        "the reference's own; then the map forced, `SwingMap(route=\"map\")`, is given too).\n\n"
+        + _table(rows, ["case", "slow flow (DF)", "slow flow (EPMC H=7)", "AA", "Half-Cycle", "swing map (route)"])
+        + "\n\n" + summary + f" The swing map's largest single-DOF error is {max(swing):.1e} of `x0`. "
+        "Where the first swing takes the joint from deep macroslip to below its slip amplitude (eps 0.5-0.9, "
+        "B0* 3-12) the amplitude changes too fast for a description averaged over a cycle, and the slider offset "
+        "left after lock-in (a shifted rest position) is outside single-mode theory: there the averaged estimates "
+        "are off by up to 0.4-0.5 of `x0` and the slow flow by up to 0.1, while the swing map follows the "
+        "stick/slip path itself. On the chain with joints to ground the forced map (its quasi-static "
+        "half-swings) is worse than the slow flow: the release slips dynamically, which the map does not "
+        "model and its automatic route detects.")
 
 
 def backbones_report(out: Path, progress: bool = False, reference: str = "stuck-modal") -> Path:
