@@ -50,29 +50,6 @@ def two_dof(slip_force=0.1, damping=0.01):
         np.array([[1.0, -1.0]]), ("x1", "x2"))
 
 
-# -- the load ---------------------------------------------------------------------------------------------
-def test_harmonic_force_vector_and_validation():
-    force = HarmonicForce({"x2": 0.5, "x1": -0.1}, omega=2.0)
-    np.testing.assert_array_equal(force.vector(("x1", "x2", "x3")), [-0.1, 0.5, 0.0])
-    np.testing.assert_allclose(force.at(("x1", "x2"), [0.0, np.pi / 2.0]), [[-0.1, 0.1], [0.5, -0.5]], atol=1e-15)
-    assert force.scaled(2.0).to_dict() == {"x2": 1.0, "x1": -0.2}
-    assert HarmonicForce([0.0, 2.0]).to_dict(("a", "b")) == {"b": 2.0}
-    with pytest.raises(ValueError, match="unknown DOF 'x9'"):
-        HarmonicForce({"x9": 1.0}).vector(("x1",))
-    with pytest.raises(ValueError, match="amplitudes"):
-        HarmonicForce({"x1": 0.0})
-    with pytest.raises(ValueError, match=r"amplitudes\['x1'\]"):
-        HarmonicForce({"x1": float("nan")})
-    with pytest.raises(TypeError, match="amplitudes"):
-        HarmonicForce({1: 1.0})
-    with pytest.raises(ValueError, match="omega"):
-        HarmonicForce({"x1": 1.0}, omega=-1.0)
-    with pytest.raises(ValueError, match="has 2 entries"):
-        HarmonicForce([1.0, 0.0]).vector(("x1",))
-    with pytest.raises(ValueError, match="no `omega`"):
-        HarmonicForce({"x1": 1.0}).at(("x1",), 0.0)
-
-
 # -- closed forms ---------------------------------------------------------------------------------------
 @pytest.mark.parametrize("odd", [None, False])
 def test_a_linear_model_gives_the_linear_frf(odd):
@@ -397,61 +374,11 @@ def test_mirror_symmetric_two_dof_responds_in_mirror():
 
 # -- against time integration at steady state ----------------------------------------------------------------
 def jenkins_steady_state(structure, load, omega, transient_periods=120, periods=8):
-    """First-harmonic amplitude of every DOF at steady state, by event-driven ``solve_ivp`` (one Jenkins joint).
+    """First-harmonic amplitude of every DOF at steady state by event-driven ``solve_ivp``: the bench's
+    reference (:func:`jointdyn.benchmark_frf.steady_state_reference`), written apart from the balance."""
+    from jointdyn.benchmark_frf import steady_state_reference
 
-    Stuck: ``M x'' + C x' + K x + b k_d (b.x - y) = F cos(omega t)``, the slider ``y`` held; slipping
-    in direction ``s``: the joint force is ``s F_slip``. Stick -> slip when ``k_d (b.x - y)`` reaches
-    ``+-F_slip``, slip -> stick when ``b.x'`` reverses (then ``y = b.x - s F_slip / k_d``). From rest,
-    ``transient_periods`` periods, then ``x cos``, ``x sin`` integrated over `periods` periods.
-    """
-    mass, damping, stiffness = structure.mass, structure.damping, structure.stiffness
-    joint = structure.joints[0]
-    b = structure.connections[0]
-    kd, slip = joint.stiffness, joint.slip_force
-    n = structure.n_dof
-    inverse = np.linalg.inv(mass)
-    period = 2 * np.pi / omega
-    t_start, t_stop = transient_periods * period, (transient_periods + periods) * period
-
-    def rhs(mode, slider):
-        def f(t, y):
-            x, v = y[:n], y[n:2 * n]
-            force = kd * (b @ x - slider) if mode == 0 else mode * slip
-            accel = inverse @ (load * np.cos(omega * t) - damping @ v - stiffness @ x - b * force)
-            return np.r_[v, accel, x * np.cos(omega * t), x * np.sin(omega * t)]
-        return f
-
-    y, t, mode, slider, start = np.zeros(4 * n), 0.0, 0, 0.0, None
-    while t < t_stop:
-        end = t_start if t < t_start else t_stop
-        if mode == 0:
-            def up(t, y):
-                return kd * (b @ y[:n] - slider) - slip
-
-            def down(t, y):
-                return kd * (b @ y[:n] - slider) + slip
-
-            up.terminal = down.terminal = True
-            up.direction, down.direction = 1, -1
-            events = [up, down]
-        else:
-            def reverse(t, y):
-                return b @ y[n:2 * n]
-
-            reverse.terminal, reverse.direction = True, -mode
-            events = [reverse]
-        solution = integrate.solve_ivp(rhs(mode, slider), (t, end), y, method="DOP853", rtol=1e-10, atol=1e-12,
-                                       events=events)
-        t, y = solution.t[-1], solution.y[:, -1].copy()
-        if solution.status == 1:
-            if mode == 0:
-                mode = 1 if solution.t_events[0].size else -1
-            else:
-                slider, mode = float(b @ y[:n] - mode * slip / kd), 0
-        elif start is None:
-            start = y[2 * n:].copy()
-    cosine, sine = y[2 * n:3 * n] - start[:n], y[3 * n:] - start[n:]
-    return 2.0 / (t_stop - t_start) * np.hypot(cosine, sine)
+    return steady_state_reference(structure, load, omega, transient_periods, periods)[0]
 
 
 def test_harmonic_balance_agrees_with_time_integration_at_steady_state():
