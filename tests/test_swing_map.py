@@ -21,18 +21,7 @@ from jointdyn.structure import Model, Structure
 
 def ground_chain(n, joints_at, joint_stiffness, slip_force, damping, x0):
     """Fixed-free chain of unit masses and unit springs, Jenkins joints from masses to ground."""
-    stiffness = np.zeros((n, n))
-    for i in range(n):
-        b = np.zeros(n)
-        b[i] = 1.0
-        if i:
-            b[i - 1] = -1.0
-        stiffness += np.outer(b, b)
-    connections = np.zeros((len(joints_at), n))
-    connections[np.arange(len(joints_at)), list(joints_at)] = 1.0
-    joints = tuple(JenkinsJoint(f"J{i + 1}", joint_stiffness, slip_force) for i in joints_at)
-    structure = Structure(np.eye(n), stiffness, damping * np.eye(n), joints, connections)
-    return Model(structure, np.asarray(x0, dtype=float))
+    return examples.ground_chain(n, joints_at, joint_stiffness, slip_force, damping, x0)
 
 
 def linear_extrema(stiffness, damping, x0, t_end):

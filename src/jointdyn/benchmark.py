@@ -431,26 +431,9 @@ EXCITED_SHARE = 0.05
 
 
 def _ground_chain(n_dof: int = 6, joints_at=(0, 2, 4), initial_displacement=None):
-    """A fixed-free chain of unit masses and springs with Jenkins joints (k_d = 0.5, slip force 0.2) from
-    chosen masses to ground, dampers of 0.01 to ground; released from a tip ramp of 3 by default."""
-    from jointdyn.joints.jenkins import JenkinsJoint
-    from jointdyn.structure import Model, Structure
-
-    n = n_dof
-    stiffness = np.zeros((n, n))
-    for i in range(n):
-        b = np.zeros(n)
-        b[i] = 1.0
-        if i:
-            b[i - 1] = -1.0
-        stiffness += np.outer(b, b)
-    connections = np.zeros((len(joints_at), n))
-    connections[np.arange(len(joints_at)), list(joints_at)] = 1.0
-    joints = tuple(JenkinsJoint(f"J{i + 1}", 0.5, 0.2) for i in joints_at)
-    structure = Structure(np.eye(n), stiffness, 0.01 * np.eye(n), joints, connections,
-                          name=f"chain, {n} DOF, joints to ground at {[i + 1 for i in joints_at]}")
-    x0 = 3.0 * np.arange(1, n + 1) / n if initial_displacement is None else np.asarray(initial_displacement, float)
-    return Model(structure, x0)
+    """:func:`jointdyn.examples.ground_chain` with joints at masses 1, 3, 5 by default (k_d = 0.5, slip force
+    0.2, dampers of 0.01 to ground; released from the tip ramp of 3)."""
+    return examples.ground_chain(n_dof, joints_at, initial_displacement=initial_displacement)
 
 
 def _dynamic_slip_chain():

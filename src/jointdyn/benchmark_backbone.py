@@ -119,27 +119,9 @@ def route_agreement(model, mode: int, amplitudes, harmonics: int = 7) -> dict:
 
 
 def chain_to_ground(n_dof: int = 6) -> Model:
-    """A fixed-free chain of unit masses and springs (k = 1) with Jenkins joints from masses 2, 4, 6 to ground.
-
-    ``k_d = 0.5``, slip force 0.2, 1 % mass-proportional damping in the stuck first mode's scale
-    (``c = 0.01``); released from the tip-loaded static shape scaled to a tip displacement of 3.
-    """
-    names = tuple(f"x{i + 1}" for i in range(n_dof))
-    stiffness = np.zeros((n_dof, n_dof))
-    for i in range(n_dof):
-        b = np.zeros(n_dof)
-        b[i] = 1.0
-        if i:
-            b[i - 1] = -1.0
-        stiffness += np.outer(b, b)
-    at = range(1, n_dof, 2)
-    connections = np.zeros((len(at), n_dof))
-    for row, i in enumerate(at):
-        connections[row, i] = 1.0
-    joints = tuple(JenkinsJoint(f"J{i + 1}", 0.5, 0.2) for i in at)
-    structure = Structure(np.eye(n_dof), stiffness, 0.01 * np.eye(n_dof), joints, connections, names,
-                          name=f"chain, {n_dof} DOF, {len(joints)} joints to ground")
-    return Model(structure, 3.0 * np.arange(1, n_dof + 1) / n_dof)
+    """:func:`jointdyn.examples.ground_chain`: unit masses and springs, Jenkins joints (``k_d = 0.5``, slip force
+    0.2) from masses 2, 4, 6 to ground, ``c = 0.01``, released from the ramp to a tip displacement of 3."""
+    return examples.ground_chain(n_dof, tuple(range(1, n_dof, 2)))
 
 
 def chain_between(n_dof: int = 6) -> Model:

@@ -66,30 +66,44 @@ def chain(n_dof: int = 5, joints_at=(0, 2, 4), stiffness: float = 1.0, joint_sti
 
     Spring ``i`` connects DOF ``i-1`` (ground for ``i = 0``) to DOF ``i``; a
     joint at index ``i`` sits in parallel with spring ``i``. Dampers of
-    `damping` connect each mass to ground. Default release: the first static
-    mode shape of the stuck chain scaled to tip displacement 3.
+    `damping` connect each mass to ground. Default release: the ramp
+    ``x_i = 3 (i + 1) / n_dof`` (tip displacement 3).
     """
+    n, springs = _chain_springs(n_dof)
+    joints = tuple(JenkinsJoint(f"J{i + 1}", joint_stiffness, slip_force) for i in joints_at)
+    structure = Structure(mass=np.eye(n), stiffness=stiffness * springs.T @ springs, damping=damping * np.eye(n),
+                          joints=joints, connections=springs[list(joints_at)].reshape(len(joints), n),
+                          dof_names=tuple(f"x{i + 1}" for i in range(n)), name=f"chain, {n} DOF, {len(joints)} joints")
+    return Model(structure, _ramp(n) if initial_displacement is None else np.asarray(initial_displacement, dtype=float))
+
+
+def ground_chain(n_dof: int = 6, joints_at=(1, 3, 5), joint_stiffness: float = 0.5, slip_force: float = 0.2,
+                 damping: float = 0.01, initial_displacement=None) -> Model:
+    """The fixed-free chain of :func:`chain` (unit masses and springs) with its Jenkins joints from masses to ground.
+
+    A joint at index ``i`` connects DOF ``i`` to ground (it carries the
+    mass's displacement, not a spring's stretch). Dampers of `damping` to
+    ground; default release the ramp ``x_i = 3 (i + 1) / n_dof``.
+    """
+    n, springs = _chain_springs(n_dof)
+    joints = tuple(JenkinsJoint(f"J{i + 1}", joint_stiffness, slip_force) for i in joints_at)
+    structure = Structure(mass=np.eye(n), stiffness=springs.T @ springs, damping=damping * np.eye(n), joints=joints,
+                          connections=np.eye(n)[list(joints_at)].reshape(len(joints), n),
+                          dof_names=tuple(f"x{i + 1}" for i in range(n)),
+                          name=f"chain, {n} DOF, joints to ground at {[i + 1 for i in joints_at]}")
+    return Model(structure, _ramp(n) if initial_displacement is None else np.asarray(initial_displacement, dtype=float))
+
+
+def _chain_springs(n_dof) -> tuple[int, np.ndarray]:
+    """``(n, B)``: row ``i`` of ``B`` is the stretch of spring ``i`` of the fixed-free chain (``x_i - x_(i-1)``)."""
     n = int(n_dof)
     if n < 1:
         raise ValueError(f"`n_dof` must be >= 1, got {n_dof}")
-    names = tuple(f"x{i + 1}" for i in range(n))
-    K = np.zeros((n, n))
-    connections = []
-    for i in range(n):
-        b = np.zeros(n)
-        b[i] = 1.0
-        if i > 0:
-            b[i - 1] = -1.0
-        K += stiffness * np.outer(b, b)
-        if i in joints_at:
-            connections.append(b)
-    joints = tuple(JenkinsJoint(f"J{i + 1}", joint_stiffness, slip_force) for i in joints_at)
-    structure = Structure(mass=np.eye(n), stiffness=K, damping=damping * np.eye(n), joints=joints,
-                          connections=np.array(connections).reshape(len(joints), n), dof_names=names,
-                          name=f"chain, {n} DOF, {len(joints)} joints")
-    if initial_displacement is None:
-        initial_displacement = 3.0 * np.arange(1, n + 1) / n
-    return Model(structure, np.asarray(initial_displacement, dtype=float))
+    return n, np.eye(n) - np.eye(n, k=-1)
+
+
+def _ramp(n: int) -> np.ndarray:
+    return 3.0 * np.arange(1, n + 1) / n
 
 
 def truss() -> Model:
