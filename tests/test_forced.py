@@ -767,3 +767,26 @@ def test_bench_knows_the_frf_section_and_its_reference():
     # and the package's exact integrator under the same load, over the same window (periods 60 to 64)
     exact_first, _ = benchmark_frf.exact_steady_state(structure, {"x1": 0.15}, 0.95, periods=64)
     np.testing.assert_allclose(exact_first, first, rtol=1e-7)
+
+
+@pytest.mark.parametrize("pattern", [(True, False, True, True, False, True, False, True), (False,) * 8, (True,) * 8])
+def test_a_phase_without_the_sliders_exponential_is_the_full_exponential(pattern):
+    # two DOF, eight sliders on two connections: the monodromy advances a phase without the sliders' block in the
+    # exponential (stuck: constant, slipping: following the stretch); scipy's expm of the whole system is the reference
+    from scipy import linalg
+
+    structure = Structure(np.array([[1.0, 0.2], [0.2, 2.0]]), np.array([[2.0, -1.0], [-1.0, 3.0]]),
+                          np.array([[0.05, 0.0], [0.0, 0.02]]),
+                          (IwanJoint("A", 0.5, 0.4, chi=-0.5, beta=0.3, sliders=4),
+                           IwanJoint("B", 0.3, 0.2, chi=-0.2, beta=1.0, sliders=4)),
+                          np.array([[1.0, 0.0], [-1.0, 1.0]]))
+    monodromy = Monodromy(structure, HarmonicBasis(3))
+    links = np.repeat(structure.connections, 4, axis=0)
+    springs = np.linspace(0.1, 0.8, 8)
+    slipping = np.array(pattern)
+    system = monodromy._system(np.array(structure.stiffness), links, springs, slipping)
+    start = np.random.default_rng(3).normal(size=(12, 12))
+    for duration in (1e-9, 0.3, 7.0):
+        expected = linalg.expm(system * duration) @ start
+        advanced = monodromy._advance(start, system, np.flatnonzero(slipping), links, duration)
+        np.testing.assert_allclose(advanced, expected, rtol=1e-11, atol=1e-12 * np.abs(expected).max())

@@ -121,14 +121,22 @@ class Monodromy:
             slipping[index] = onset
         events = sorted(event for event in events if event[0] < period)
         monodromy = self._reset(np.eye(size), links, np.flatnonzero(slipping))  # a slipping slider follows its stretch
+        # the sliders' block needs no exponential (stuck: constant; slipping: dy_e follows b_e . dx): with more
+        # sliders than 2 n_dof, the exponential of the 4 n_dof affine system is the smaller (_advance)
+        by_sliders = 4 * n < size
         theta = 0.0
         systems = {}  # by slip pattern
         for phase, index, onset in events + [(period, -1, None)]:
             if phase > theta:
                 pattern = slipping.tobytes()
                 if pattern not in systems:
-                    systems[pattern] = self._system(stiffness, links, springs, slipping)
-                monodromy = expm(systems[pattern] * ((phase - theta) / omega)) @ monodromy
+                    systems[pattern] = (self._system(stiffness, links, springs, slipping), np.flatnonzero(slipping))
+                system, slipping_now = systems[pattern]
+                duration = (phase - theta) / omega
+                if by_sliders:
+                    monodromy = self._advance(monodromy, system, slipping_now, links, duration)
+                else:
+                    monodromy = expm(system * duration) @ monodromy
                 theta = phase
             if index < 0:
                 break
@@ -151,6 +159,27 @@ class Monodromy:
         system[n:2 * n, 2 * n:] = self.inverse_mass @ (links.T * np.where(stuck, springs, 0.0))
         system[2 * n + np.flatnonzero(slipping), n:2 * n] = links[slipping]
         return system
+
+    def _advance(self, matrix: np.ndarray, system: np.ndarray, slipping, links, duration: float) -> np.ndarray:
+        """``expm(system * duration) @ matrix`` without the exponential of the sliders' block.
+
+        With ``w = (dx, dv)``, ``w' = A w + B dy`` where only stuck sliders
+        enter ``B`` and they are constant, so ``w(t) = e^(A t) w(0) + W B dy``
+        with ``W = int_0^t e^(A s) ds`` (both from one exponential of
+        ``[[A, I], [0, 0]] t``, size ``4 n_dof``); a slipping slider moves
+        with its stretch, ``dy_e(t) = dy_e(0) + b_e . (dx(t) - dx(0))``; a
+        stuck one keeps its value.
+        """
+        n = self.n_dof
+        two = 2 * n
+        augmented = np.zeros((2 * two, 2 * two))
+        augmented[:two, :two] = system[:two, :two] * duration
+        augmented[:two, two:] = np.eye(two) * duration
+        exponential = expm(augmented)
+        out = matrix.copy()
+        out[:two] = exponential[:two, :two] @ matrix[:two] + (exponential[:two, two:] @ system[:two, two:]) @ matrix[two:]
+        out[two + slipping] += links[slipping] @ (out[:n] - matrix[:n])
+        return out
 
     def _reset(self, matrix: np.ndarray, links, indices) -> np.ndarray:
         """``dy_e := b_e . dx`` for the elements `indices`, applied after `matrix`."""
